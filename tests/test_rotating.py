@@ -34,10 +34,10 @@ def test_record_states_the_dimensional_rotation_and_viscosity():
     assert R == pytest.approx(0.05, rel=0.02) and h0 == pytest.approx(0.05, rel=0.05)
 
 
-@pytest.mark.xfail(strict=True, reason="known discrepancy (docs/rotating.md): in the 3D rotating frame the retrograde "
-                                       "swirl of a rigid start spins back up too fast and overshoots prograde, so the "
-                                       "surface rises 27 % too high at Fr = 3; the inertial frame (moving walls, the "
-                                       "default) stays within 4 %")
+@pytest.mark.xfail(strict=True, reason="known discrepancy (docs/rotating.md): at 10 particles across the two frames "
+                                       "err in opposite ways (the inertial fluid lags the walls, the rotating one "
+                                       "over-rises, +24 % at d/D = 0.08); the gap closes with resolution (21 / 13 / 7 "
+                                       "points at d/D = 0.08 / 0.06 / 0.04)")
 def test_inertial_and_rotating_frames_agree():
     """The same adjustment seen with turning walls (inertial frame) and with fixed walls plus centrifugal, Coriolis
     and Euler forces (rotating frame): the swirl relative to the walls and the surface rise follow the same course."""

@@ -358,8 +358,8 @@ class RotatingCylinder:
         margin = cfg.run.bbox_margin * reach
         sampler = RotatingSampler(v, fluid, motion.angular_speed, inertial, s.window_start * end, s.steady_band)
         re = v.omega * v.radius**2 / v.nu
-        warn = ("scene.frame = rotating in 3D disagrees with the inertial frame (surface rise +27 % at Fr = 3, "
-                "docs/rotating.md): use it for cost estimates only") if s.dim == 3 and not inertial else None
+        warn = ("scene.frame = rotating in 3D over-rises against the exact paraboloid (+24 % at Fr = 3, d/D = 0.08; "
+                "+12 % at 0.04; docs/rotating.md): use it for cost estimates only") if s.dim == 3 and not inertial else None
         info = {"warning": warn} if warn else {}
         info = {**info, "l0": l0, "u_ref": u_ref, "omega_rad_s": v.omega, "nu_m2_s": v.nu,
                 "radius_m": v.radius,
