@@ -1,7 +1,7 @@
 """Does the PPE tolerance change the still-water answer? Metrics per solver.tolerance, with their run-to-run spread.
 
     python benchmarks/ppe_tolerance.py [--workers 2] [--dh 0.025 0.015] [--tol 1e-3 3e-4 1e-4 1e-5 1e-6 1e-8]
-                                       [--replicas 3] [--out docs/ppe-tolerance.md]
+                                       [--replicas 3] [--out docs/ppe-tolerance.md] [--set solver.name=pcg_ric0]
 
 The runs are chaotic: any change of round-off gives a different but statistically equal trajectory, so
 one run per tolerance cannot tell a real change from noise. Each case is repeated `replicas` times with the
@@ -26,7 +26,7 @@ METRICS = [("max_velocity", "max u/sqrt(gh)", "{:.4f}"), ("gradient_error_pct", 
 
 
 def one(job):
-    label, overrides, dh, tol, k = job
+    label, overrides, dh, tol, k, extra = job
     import numba
 
     numba.set_num_threads(1)
@@ -35,7 +35,7 @@ def one(job):
 
     courant = resolve("still_water").run.courant * (1.0 + 1e-3 * k)
     r = simulate(resolve("still_water", {"scene.dh": dh, "solver.tolerance": tol, "run.courant": courant,
-                                         "run.end_time": 1.5, **overrides}, source="kondo_koshizuka"))
+                                         "run.end_time": 1.5, **overrides, **extra}, source="kondo_koshizuka"))
     return label, dh, tol, k, r.status, r.metrics, r.timings
 
 
@@ -52,8 +52,10 @@ def main(argv=None) -> int:
     ap.add_argument("--tol", type=float, nargs="+", default=[1e-3, 3e-4, 1e-4, 1e-5, 1e-6, 1e-8])
     ap.add_argument("--replicas", type=int, default=3)
     ap.add_argument("--out", default=None, help="also write the Markdown table here")
+    ap.add_argument("--set", action="append", default=[], help="extra section.key=value for every run")
     args = ap.parse_args(argv)
-    jobs = [(label, o, dh, tol, k) for dh in args.dh for (label, o) in SOURCES for tol in args.tol
+    extra = dict(s.split("=", 1) for s in args.set)
+    jobs = [(label, o, dh, tol, k, extra) for dh in args.dh for (label, o) in SOURCES for tol in args.tol
             for k in range(args.replicas)]
     results: dict = {}
     with ProcessPoolExecutor(args.workers) as ex:

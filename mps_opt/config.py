@@ -14,7 +14,7 @@ from .kernel.params import ConfigError, nearest, param, spec_of, validate
 from .kernel.source_terms import SOURCE_TERMS
 
 SCHEMA_VERSION = 1
-SOLVER_NAMES = ("pcg_ic0_2l", "pcg_ic0", "pcg_sgs", "pcg_jacobi", "scipy_cg", "scipy_direct")
+SOLVER_NAMES = ("pcg_ic0_2l", "pcg_ic0", "pcg_ric0", "pcg_sgs", "pcg_jacobi", "scipy_cg", "scipy_direct")
 """Registered PPE solvers (mps_opt.kernel.solvers.SOLVERS; listed here so validation needs no numba)."""
 
 
@@ -68,7 +68,9 @@ class SolverConfig:
     (benchmarks/ppe_tolerance.py, replicated runs; docs/kernel.md). At 1e-5 standard MPS's probe-pressure
     noise at d/h = 0.025 reads 30 % low (1.66 against 2.31-2.38 % of rho g h). The two-level pcg_ic0_2l needs
     ~20 % fewer iterations at 1e-6 but does not meet the same check there (its probe std still reads low at
-    1e-6 and converges at 1e-7), where it is no faster than pcg_ic0 at 1e-6 (docs/kernel.md)."""
+    1e-6 and converges at 1e-7), where it is no faster than pcg_ic0 at 1e-6 (docs/kernel.md). pcg_ric0 (relaxed
+    modified IC) is the same story: it passes the check at 1e-7, where it is 5-12 % faster than pcg_ic0 at 1e-6
+    in 2D and slower in 3D; the tolerance is tied to the solver, so a solver change needs the check re-run."""
 
     name: str = param("pcg_ic0", choices=SOLVER_NAMES, doc="PPE solver")
     tolerance: float = param(1e-6, lo=0.0, hi=1e-2, lo_open=True, doc="relative residual")

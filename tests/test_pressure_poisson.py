@@ -42,7 +42,7 @@ def test_matrix_is_symmetric_positive_definite(dim):
     assert np.all(off <= 0) and np.all(np.diag(A) + off.sum(axis=1) >= -1e-9)
 
 
-@pytest.mark.parametrize("solver", ["pcg_ic0_2l", "pcg_sgs", "pcg_ic0", "pcg_jacobi", "scipy_cg"])
+@pytest.mark.parametrize("solver", ["pcg_ic0_2l", "pcg_sgs", "pcg_ic0", "pcg_ric0", "pcg_jacobi", "scipy_cg"])
 def test_iterative_solvers_match_direct(solver):
     pos, ptype, dirichlet, ns, ni, setup, b_all = perturbed_tank()
     system = assemble_pressure_poisson(pos, ptype, dirichlet, ns, ni, setup.re_lap, setup.lap_coef / 1000.0,
@@ -112,3 +112,54 @@ def test_ic0_factor_is_exact_where_no_fill_in_is_dropped():
         for q in range(lptr[r], lptr[r + 1]):
             L[r, lidx[q]] = lval[q]
     np.testing.assert_allclose(L @ L.T, A.toarray(), rtol=0, atol=1e-12)
+
+
+def _ppe_csr():
+    pos, ptype, dirichlet, ns, ni, setup, _ = perturbed_tank()
+    system = assemble_pressure_poisson(pos, ptype, dirichlet, ns, ni, setup.re_lap, setup.lap_coef / 1000.0,
+                                       0.0, 0.01)
+    return system.indptr, system.indices, system.data, system.to_scipy().toarray()
+
+
+def _upper_factor(f):
+    uptr, uidx, uval, dinv = f
+    U = np.diag(1.0 / dinv)
+    for r in range(uptr.shape[0] - 1):
+        for q in range(uptr[r], uptr[r + 1]):
+            U[r, uidx[q]] = uval[q]
+    return U
+
+
+def test_ric0_without_relaxation_is_ic0():
+    """omega = 0 moves no fill to the diagonal, so the right-looking factor U equals the left-looking IC(0) L^T."""
+    from mps_opt.kernel.solvers import ic0_factor, ric0_factor
+
+    indptr, indices, data, A = _ppe_csr()
+    lptr, lidx, lval, dinv = ic0_factor(indptr, indices, data)
+    L = np.diag(1.0 / dinv)
+    for r in range(lptr.shape[0] - 1):
+        for q in range(lptr[r], lptr[r + 1]):
+            L[r, lidx[q]] = lval[q]
+    U = _upper_factor(ric0_factor(indptr, indices, data, 0.0))
+    np.testing.assert_allclose(U, L.T, rtol=0, atol=1e-12 * np.abs(L).max())
+
+
+def test_mic0_keeps_the_row_sums_and_ic0_does_not():
+    """Gustafsson's modification: with omega = 1 the dropped fill goes to the diagonal, so U^T U 1 = A 1 exactly;
+    off the diagonal U^T U matches A on A's pattern for any omega, and IC(0) (omega = 0) matches its diagonal
+    instead of its row sums."""
+    from mps_opt.kernel.solvers import ric0_factor
+
+    indptr, indices, data, A = _ppe_csr()
+    one = np.ones(A.shape[0])
+    scale = np.abs(A).max()
+    off_pattern = (A != 0) & ~np.eye(A.shape[0], dtype=bool)
+    for omega in (1.0, 0.0):
+        M = (lambda U: U.T @ U)(_upper_factor(ric0_factor(indptr, indices, data, omega)))
+        np.testing.assert_allclose(M[off_pattern], A[off_pattern], rtol=0, atol=1e-9 * scale)
+        row_gap = np.abs(M @ one - A @ one).max() / scale
+        diag_gap = np.abs(np.diag(M) - np.diag(A)).max() / scale
+        if omega == 1.0:
+            assert row_gap < 1e-9 and diag_gap > 1e-3
+        else:
+            assert diag_gap < 1e-9 and row_gap > 1e-3

@@ -118,6 +118,93 @@ def _ic0_apply(f, r, z, tmp):
             tmp[lidx[q]] -= lval[q] * zi
 
 
+RIC_RELAXATION = 0.97
+"""Weight of the dropped fill moved to the diagonal in pcg_ric0 (0 = IC(0), 1 = MIC(0)). Measured on captured 2D
+still-water systems at tolerance 1e-6 (d/h 0.015 / 0.005): 0.9 → 21 / 38 iterations, 0.95 → 19 / 23–34,
+0.97 → 18 / 22–32, 0.99 → 19 / 31, 1.0 → 24–25 / 47, against IC(0)'s 27–28 / 51–52. Fewer iterations to the
+same residual do not mean the same answer: at 1e-6 standard MPS's probe std reads 1.90 ± 0.37 % (IC(0): 2.31;
+converged: 2.39), and RIC(0) needs 1e-7 (docs/kernel.md)."""
+
+
+@nb.njit(cache=True)
+def ric0_factor(indptr, indices, data, omega):
+    """Relaxed modified incomplete Cholesky RIC(0) on A's own pattern, right-looking: A ~ U^T U.
+
+    Fill that IC(0) drops is moved, times omega, to the diagonals of both rows it couples, so for omega = 1 the
+    factor keeps A's row sums (MIC, Gustafsson 1978), which lowers the condition number from O(h^-2) to O(h^-1)
+    on Poisson problems; omega < 1 (Axelsson & Lindskog 1986) guards the pivots. omega = 0 is IC(0) exactly.
+    Returns (uptr, uidx, uval, dinv): the strictly upper part of U by rows (= L = U^T by columns), int32 columns,
+    and 1/diag(U). A pivot that would not be positive keeps A's diagonal."""
+    m = indptr.shape[0] - 1
+    uptr = np.zeros(m + 1, dtype=np.int64)
+    for r in range(m):
+        c = 0
+        for q in range(indptr[r], indptr[r + 1]):
+            if indices[q] > r:
+                c += 1
+        uptr[r + 1] = uptr[r] + c
+    uidx = np.empty(uptr[m], dtype=np.int32)
+    uval = np.empty(uptr[m], dtype=np.float64)
+    adiag = np.empty(m, dtype=np.float64)
+    for r in range(m):
+        p = uptr[r]
+        for q in range(indptr[r], indptr[r + 1]):
+            col = indices[q]
+            if col > r:
+                uidx[p] = col
+                uval[p] = data[q]
+                p += 1
+            elif col == r:
+                adiag[r] = data[q]
+    diag = adiag.copy()
+    dinv = np.empty(m, dtype=np.float64)
+    for k in range(m):
+        d = diag[k]
+        if d <= 0.0:
+            d = adiag[k]
+        dinv[k] = 1.0 / np.sqrt(d)
+        start, end = uptr[k], uptr[k + 1]
+        for q in range(start, end):
+            uval[q] *= dinv[k]
+        # Schur update of the rows below k by the outer product of row k of U
+        for a in range(start, end):
+            i = uidx[a]
+            li = uval[a]
+            diag[i] -= li * li
+            # merge the sorted columns j > i of row k with the sorted row i (both ascending)
+            t, tend = uptr[i], uptr[i + 1]
+            for b in range(a + 1, end):
+                j = uidx[b]
+                upd = li * uval[b]
+                while t < tend and uidx[t] < j:
+                    t += 1
+                if t < tend and uidx[t] == j:
+                    uval[t] -= upd
+                else:
+                    diag[i] -= omega * upd
+                    diag[j] -= omega * upd
+    return uptr, uidx, uval, dinv
+
+
+@nb.njit(cache=True)
+def _ric0_apply(f, r, z, tmp):
+    """z = (U^T U)^-1 r: forward substitution by columns of U^T (scatter), backward by rows of U (gather)."""
+    uptr, uidx, uval, dinv = f
+    m = uptr.shape[0] - 1
+    for i in range(m):
+        tmp[i] = r[i]
+    for k in range(m):
+        yk = tmp[k] * dinv[k]
+        tmp[k] = yk
+        for q in range(uptr[k], uptr[k + 1]):
+            tmp[uidx[q]] -= uval[q] * yk
+    for k in range(m - 1, -1, -1):
+        s = tmp[k]
+        for q in range(uptr[k], uptr[k + 1]):
+            s -= uval[q] * z[uidx[q]]
+        z[k] = s * dinv[k]
+
+
 @nb.njit(cache=True)
 def _sgs_apply(indptr, indices, data, diag, r, z, tmp):
     """z = M^-1 r for the symmetric Gauss-Seidel preconditioner M = (D + L) D^-1 (D + L^T); uses A itself,
@@ -197,6 +284,8 @@ def _precondition(kind, indptr, indices, data, diag, f, r, z, tmp, coarse, agg):
     if kind == 3:
         _ic0_apply(f, r, z, tmp)
         _coarse_add(coarse, agg, r, z)
+    elif kind == 4:
+        _ric0_apply(f, r, z, tmp)
     elif kind == 1:
         _ic0_apply(f, r, z, tmp)
     elif kind == 2:
@@ -225,6 +314,8 @@ def _pcg(indptr, indices, data, diag, b, x0, tol, maxiter, kind, agg):
         coarse = coarse_factor(indptr, indices, data, agg)
     if kind == 1 or kind == 3:
         f = ic0_factor(indptr, indices, data)
+    elif kind == 4:
+        f = ric0_factor(indptr, indices, data, RIC_RELAXATION)
     else:
         f = ic0_factor(indptr[:1], indices[:0], data[:0])  # empty factor, same type
     tmp = np.empty(m)
@@ -275,6 +366,8 @@ PRECONDITIONERS = {
     "pcg_jacobi": (0, "Numba CG preconditioned with the diagonal (Jacobi), warm-started from x0."),
     "pcg_ic0": (1, "Numba CG preconditioned with incomplete Cholesky IC(0), warm-started from x0."),
     "pcg_sgs": (2, "Numba CG preconditioned with symmetric Gauss-Seidel (no set-up cost), warm-started from x0."),
+    "pcg_ric0": (4, "Numba CG preconditioned with relaxed modified incomplete Cholesky RIC(0) (omega = "
+                    f"{RIC_RELAXATION}), warm-started from x0: fewer iterations than IC(0), slower factorisation."),
     "pcg_ic0_2l": (3, "Numba CG with IC(0) plus an additive Galerkin coarse correction on spatial aggregates "
                       "(P^T A P factorised densely each solve); plain IC(0) when the system has no aggregates."),
 }
