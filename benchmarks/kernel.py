@@ -17,6 +17,8 @@ import numpy as np
 from mps_opt.config import resolve
 from mps_opt.run import simulate
 
+from common import scene_overrides
+
 
 def one(dim: int, dh: float, steps: int, threads: int, extra: dict) -> dict:
     probe = resolve("still_water", {"scene.dim": dim, "scene.dh": dh, **extra})
@@ -54,7 +56,7 @@ def main(argv=None) -> int:
     ap.add_argument("--set", action="append", default=[], help="extra section.key=value for every case")
     ap.add_argument("--json", help="write all results here")
     args = ap.parse_args(argv)
-    extra = dict(s.split("=", 1) for s in args.set)
+    extra = scene_overrides(ap, args.set)
     cases = [(2, dh) for dh in args.dh] + ([(3, args.dh3d)] if args.dh3d > 0 else [])
     results = []
     print(f"{'case':>14} {'thr':>3} {'particles':>9} {'us/p-step':>9} {'spread':>6} {'PPE its':>7} "

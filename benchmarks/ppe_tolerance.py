@@ -19,6 +19,8 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from common import scene_overrides
+
 SOURCES = [("standard MPS (beta = gamma = 1)", {"source.beta": 1.0, "source.gamma": 1.0}),
            ("Kondo-Koshizuka (0.64, 0.15)", {"source.beta": 0.64, "source.gamma": 0.15})]
 METRICS = [("max_velocity", "max u/sqrt(gh)", "{:.4f}"), ("gradient_error_pct", "grad. err. %", "{:.3f}"),
@@ -54,7 +56,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=None, help="also write the Markdown table here")
     ap.add_argument("--set", action="append", default=[], help="extra section.key=value for every run")
     args = ap.parse_args(argv)
-    extra = dict(s.split("=", 1) for s in args.set)
+    extra = scene_overrides(ap, args.set)
     jobs = [(label, o, dh, tol, k, extra) for dh in args.dh for (label, o) in SOURCES for tol in args.tol
             for k in range(args.replicas)]
     results: dict = {}

@@ -44,6 +44,34 @@ def _dot(a, b):
 
 
 @nb.njit(cache=True)
+def strict_triangle(indptr, indices, data, upper):
+    """Strictly lower (upper = False) or upper part of a CSR matrix with sorted columns, as CSR with int32
+    columns, plus its diagonal: (ptr, idx, val, diag). The starting point of the IC(0)/RIC(0) factors."""
+    m = indptr.shape[0] - 1
+    ptr = np.zeros(m + 1, dtype=np.int64)
+    for r in range(m):
+        c = 0
+        for q in range(indptr[r], indptr[r + 1]):
+            if (indices[q] > r) if upper else (indices[q] < r):
+                c += 1
+        ptr[r + 1] = ptr[r] + c
+    idx = np.empty(ptr[m], dtype=np.int32)
+    val = np.empty(ptr[m], dtype=np.float64)
+    diag = np.empty(m, dtype=np.float64)
+    for r in range(m):
+        p = ptr[r]
+        for q in range(indptr[r], indptr[r + 1]):
+            col = indices[q]
+            if (col > r) if upper else (col < r):
+                idx[p] = col
+                val[p] = data[q]
+                p += 1
+            elif col == r:
+                diag[r] = data[q]
+    return ptr, idx, val, diag
+
+
+@nb.njit(cache=True)
 def ic0_factor(indptr, indices, data):
     """Incomplete Cholesky IC(0), A ~ L L^T on A's own pattern, of a CSR matrix with sorted columns.
 
@@ -53,27 +81,7 @@ def ic0_factor(indptr, indices, data):
     (2D, d/h 0.015, 4870 rows): a branch-free sentinel variant was 20 % slower, and storing L^T for a
     gathering backward solve cost more to build (0.4 ms) than it saved in 20 solves."""
     m = indptr.shape[0] - 1
-    lptr = np.zeros(m + 1, dtype=np.int64)
-    for r in range(m):
-        c = 0
-        for q in range(indptr[r], indptr[r + 1]):
-            if indices[q] < r:
-                c += 1
-        lptr[r + 1] = lptr[r] + c
-    nl = lptr[m]
-    lidx = np.empty(nl, dtype=np.int32)
-    lval = np.empty(nl, dtype=np.float64)
-    adiag = np.empty(m, dtype=np.float64)
-    for r in range(m):
-        p = lptr[r]
-        for q in range(indptr[r], indptr[r + 1]):
-            col = indices[q]
-            if col < r:
-                lidx[p] = col
-                lval[p] = data[q]
-                p += 1
-            elif col == r:
-                adiag[r] = data[q]
+    lptr, lidx, lval, adiag = strict_triangle(indptr, indices, data, False)
     dinv = np.empty(m, dtype=np.float64)
     where = np.full(m, -1, dtype=np.int64)
     for r in range(m):
@@ -136,26 +144,7 @@ def ric0_factor(indptr, indices, data, omega):
     Returns (uptr, uidx, uval, dinv): the strictly upper part of U by rows (= L = U^T by columns), int32 columns,
     and 1/diag(U). A pivot that would not be positive keeps A's diagonal."""
     m = indptr.shape[0] - 1
-    uptr = np.zeros(m + 1, dtype=np.int64)
-    for r in range(m):
-        c = 0
-        for q in range(indptr[r], indptr[r + 1]):
-            if indices[q] > r:
-                c += 1
-        uptr[r + 1] = uptr[r] + c
-    uidx = np.empty(uptr[m], dtype=np.int32)
-    uval = np.empty(uptr[m], dtype=np.float64)
-    adiag = np.empty(m, dtype=np.float64)
-    for r in range(m):
-        p = uptr[r]
-        for q in range(indptr[r], indptr[r + 1]):
-            col = indices[q]
-            if col > r:
-                uidx[p] = col
-                uval[p] = data[q]
-                p += 1
-            elif col == r:
-                adiag[r] = data[q]
+    uptr, uidx, uval, adiag = strict_triangle(indptr, indices, data, True)
     diag = adiag.copy()
     dinv = np.empty(m, dtype=np.float64)
     for k in range(m):
