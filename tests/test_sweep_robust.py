@@ -189,6 +189,26 @@ def test_killed_worker_rebuilds_the_pool_and_resubmits(tmp_path):
     assert len(calls) <= 12 + 2  # ... and only the (at most 2) runs in the broken pool twice
 
 
+def test_a_broken_pools_worker_starts_no_further_call(monkeypatch):
+    """Between CPython failing a broken pool's futures and terminating its surviving workers, a worker may
+    take the next call off the call queue; it must refuse it (not run it, not report it as started), or
+    the call runs twice once resubmitted."""
+    import multiprocessing
+
+    from mps_opt.sweep import healing_pool
+
+    ran, started = [], multiprocessing.get_context("spawn").SimpleQueue()
+    halted = multiprocessing.get_context("spawn").RawValue("b", 0)
+    monkeypatch.setattr(healing_pool, "_STARTED", started)
+    monkeypatch.setattr(healing_pool, "_HALTED", halted)
+    assert healing_pool._tracked_call(7, ran.append, (1,), {}) is None and ran == [1]
+    assert started.get()[1] == 7
+    halted.value = 1
+    with pytest.raises(healing_pool._PoolHalted):
+        healing_pool._tracked_call(8, ran.append, (2,), {})
+    assert ran == [1] and started.empty()
+
+
 def test_pool_gives_up_when_workers_die_at_start_up(tmp_path):
     """Breakages no run can be blamed for (here: the warm-up kills every worker) are retried a
     bounded number of times; then the runs are lost (no record), not failed, and nothing hangs."""

@@ -82,21 +82,34 @@ def exit_with_parent(parent_pid: int, interval: float = ORPHAN_POLL_S) -> thread
     return thread
 
 
-# The queue a pool worker reports the start of each call to. Worker-process state, set once by the
-# pool's initializer: multiprocessing queues can only reach a worker at its creation.
+# The queue a pool worker reports the start of each call to, and its pool's "broken" flag. Worker-process
+# state, set once by the pool's initializer: multiprocessing objects can only reach a worker at its creation.
 _STARTED: Any = None
+_HALTED: Any = None
 
 
-def _init_pool_worker(started: Any, parent_pid: int, warmup: Warmup) -> None:
+class _PoolHalted(RuntimeError):
+    """The call was not started: its pool had already broken (its outcome is discarded anyway)."""
+
+
+def _init_pool_worker(started: Any, halted: Any, parent_pid: int, warmup: Warmup) -> None:
     """Initializer of HealingProcessPool workers: parent watch, start reports, ``init_worker``."""
-    global _STARTED
+    global _STARTED, _HALTED
     exit_with_parent(parent_pid)
-    _STARTED = started
+    _STARTED, _HALTED = started, halted
     init_worker(warmup)
 
 
 def _tracked_call(token: int, fn: Callable[..., T], args: tuple, kwargs: dict) -> T:
-    """Worker side of a pool call: report (pid, token) -- so a dying worker's call is known -- then run."""
+    """Worker side of a pool call: refuse it if the pool broke meanwhile, else report (pid, token) --
+    so a dying worker's call is known -- and run it.
+
+    The refusal matters: CPython fails a broken pool's futures *before* it terminates the surviving
+    workers, and in between a surviving worker may take the next call off the pool's call queue. Run,
+    it would be run a second time after the resubmission.
+    """
+    if _HALTED is not None and _HALTED.value:
+        raise _PoolHalted("pool broken before the call started")
     if _STARTED is not None:
         _STARTED.put((os.getpid(), token))  # one small pipe write: atomic, done before fn runs
     return fn(*args, **kwargs)
@@ -165,8 +178,10 @@ class _Generation:
 
     pool: ProcessPoolExecutor
     started: Any
+    halted: Any  # shared byte (no lock: a killed worker cannot hold it): 1 once the pool broke
     running: dict[int, int] = field(default_factory=dict)  # worker pid -> token it last started
     blamed: dict[int, str] | None = None  # set when it broke: token -> how its worker died
+    dead: dict[int, int | None] | None = None  # set when it broke: pid -> exit code of dead workers
 
     def drain(self) -> None:
         """Read the start reports that arrived (keeps the pipe from filling up)."""
@@ -263,10 +278,11 @@ class HealingProcessPool(Executor):
 
     def _new_generation(self) -> _Generation:
         started = self._ctx.SimpleQueue()  # fresh per pool: a killed writer may hold the old one's lock
+        halted = self._ctx.RawValue("b", 0)
         pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=self._ctx,
                                    initializer=_init_pool_worker,
-                                   initargs=(started, os.getpid(), self._warmup))
-        return _Generation(pool, started)
+                                   initargs=(started, halted, os.getpid(), self._warmup))
+        return _Generation(pool, started, halted)
 
     def _replace(self, gen: _Generation) -> _Generation:
         """The current generation, after replacing ``gen`` by a new pool if it still is current."""
@@ -293,10 +309,14 @@ class HealingProcessPool(Executor):
             call.inner.cancel()
 
     def _inner_done(self, call: _Call, gen: _Generation, inner: Future) -> None:
-        """Done-callback of a pool future (pool's thread): note dead workers, queue the event."""
+        """Done-callback of a pool future (pool's thread): on breakage stop the surviving workers from
+        starting more calls and note the dead workers (once per pool), then queue the event."""
         dead = None
         if not inner.cancelled() and isinstance(inner.exception(), BrokenProcessPool):
-            dead = _dead_workers(gen.pool)
+            gen.halted.value = 1
+            if gen.dead is None:  # callbacks run one after another in the pool's manager thread
+                gen.dead = _dead_workers(gen.pool)
+            dead = gen.dead
         self._events.put((call, gen, inner, dead))
 
     def _stop_helper(self, timeout: float | None = None) -> None:
