@@ -68,7 +68,8 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=20)
     args = ap.parse_args(argv)
     numba.set_num_threads(1)
-    from mps_opt.kernel.solvers import PRECONDITIONERS, SOLVERS, _ic0_apply, _spmv, ic0_factor
+    from mps_opt.kernel.preconditioners import _ic0_apply, ic0_factor
+    from mps_opt.kernel.solvers import PRECONDITIONERS, SOLVERS, _spmv
 
     systems, n_all = capture(args.dh, args.steps, args.every)
     print(f"2D still water d/h = {args.dh:g}: {n_all} particles; tolerance {args.tol:g}; one thread; ms per call")

@@ -14,6 +14,7 @@ from typing import Any, Mapping
 from .budget import check_budget
 from .kernel.params import ConfigError, Spec, nearest, param, spec_of, unknown_name, validate
 from .kernel.source_terms import SOURCE_TERMS
+from .methods import METHODS, method_overrides
 
 SCHEMA_VERSION = 1
 SOLVER_NAMES = ("pcg_ic0_2l", "pcg_ic0", "pcg_ric0", "pcg_sgs", "pcg_jacobi", "scipy_cg", "scipy_direct")
@@ -103,6 +104,11 @@ class RunConfig:
                                           doc="metric sampling interval")
     snapshot_interval: float | None = param(None, lo=0.0, hi=1e3, lo_open=True, unit="s", optional=True,
                                             doc="VTU snapshot interval with --out")
+    seed: int | None = param(None, lo=0, hi=2**31 - 1, optional=True,
+                             doc="independent realisation: fluid particles start jittered by run.jitter x l0 with "
+                                 "this random seed (None = the perfect lattice); the same seed is bit-identical")
+    jitter: float = param(0.01, lo=0.0, hi=0.2, hi_open=True,
+                          doc="largest initial displacement per coordinate of a fluid particle (x l0) when run.seed is set")
     threads: int = param(1, lo=1, hi=1024, doc="numba threads (more than numba's NUMBA_NUM_THREADS run on those)")
     max_particles: int = param(2_000_000, lo=1, hi=10**10,
                                doc="refuse a run whose scene would build more particles "
@@ -124,13 +130,17 @@ class Config:
     kernel: KernelConfig = field(default_factory=KernelConfig)
     solver: SolverConfig = field(default_factory=SolverConfig)
     run: RunConfig = field(default_factory=RunConfig)
+    method_name: str | None = None
+    """The named method (mps_opt.methods) the source and its kernel switches came from, if any."""
 
     def to_dict(self) -> dict:
-        """Nested plain dict, keyed exactly like the `--set` keys (plus scene.name, source.name)."""
+        """Nested plain dict, keyed exactly like the `--set` keys (plus scene.name, source.name, method.name)."""
         out = {"scene": {"name": self.scene_name, **dataclasses.asdict(self.scene)},
                "source": {"name": self.source_name, **dataclasses.asdict(self.source)}}
         for name in SECTIONS:
             out[name] = dataclasses.asdict(getattr(self, name))
+        if self.method_name is not None:
+            out["method"] = {"name": self.method_name}
         return out
 
 
@@ -139,7 +149,7 @@ def _convert(raw: Any, spec, key: str, ftype) -> Any:
     if not isinstance(raw, str):
         if isinstance(raw, bool) or not isinstance(raw, (int, float)):
             return raw
-        if ftype in ("int", int) and float(raw).is_integer():
+        if ftype in ("int", int, "int | None") and float(raw).is_integer():
             return int(raw)
         if "float" in str(ftype) and isinstance(raw, int):
             return float(raw)  # 1 and 1.0 must resolve (and hash) alike
@@ -165,7 +175,7 @@ def _convert(raw: Any, spec, key: str, ftype) -> Any:
         value = float(text)
     except ValueError:
         raise ConfigError(f"{key} = {raw!r}: not a number; allowed {spec.describe()}") from None
-    if ftype in ("int", int):
+    if ftype in ("int", int, "int | None"):
         if not value.is_integer():
             raise ConfigError(f"{key} = {raw!r}: not a whole number; allowed {spec.describe()}")
         return int(value)
@@ -234,13 +244,24 @@ def resolve(scene: str, overrides: Mapping[str, Any] | None = None, source: str 
     scene = overrides.pop("scene.name", scene)
     if scene not in SCENES:
         raise ConfigError(unknown_name("scene", scene, SCENES, "scene"))
+    method = overrides.pop("method.name", None)
+    method_values: dict[str, Any] = {}
+    if method is not None:
+        if method not in METHODS:
+            raise ConfigError(unknown_name("method.name", method, METHODS, "method"))
+        method_values = method_overrides(method)
+        chosen = overrides.get("source.name", source)
+        if chosen is not None and chosen != method_values["source.name"]:
+            raise ConfigError(f"source.name = {chosen!r} contradicts method {method!r} (source "
+                              f"{method_values['source.name']!r}); give one of them")
+        source = method_values.pop("source.name")
     src_name = overrides.pop("source.name", source) or SCENES[scene].defaults.get("source.name") or "kondo_koshizuka"
     if src_name not in SOURCE_TERMS:
         raise ConfigError(unknown_name("source.name", src_name, SOURCE_TERMS, "source term"))
     defaults = {k: v for k, v in SCENES[scene].defaults.items() if k != "source.name" and (
                 not k.startswith("source.") or k.partition(".")[2] in SOURCE_TERMS[src_name].__dataclass_fields__)}
     explicit = set(overrides)
-    overrides = {**defaults, **overrides}
+    overrides = {**defaults, **method_values, **overrides}
     scene_cls = SCENES[scene].Params
     grouped: dict[str, dict[str, Any]] = {s: {} for s in ("scene", "source", *SECTIONS)}
     valid = all_keys(scene_cls)
@@ -252,8 +273,9 @@ def resolve(scene: str, overrides: Mapping[str, Any] | None = None, source: str 
     scene_obj = _section_values(scene_cls, grouped["scene"], "scene", f"scene '{scene}'")
     source_obj = _section_values(SOURCE_TERMS[src_name], grouped["source"], "source", f"source term '{src_name}'")
     sections = {name: _section_values(cls, grouped[name], name, f"section '{name}'") for name, cls in SECTIONS.items()}
-    cfg = Config(scene_name=scene, scene=scene_obj, source_name=src_name, source=source_obj, **sections)
-    cfg = _derived_defaults(cfg, SCENES[scene], explicit)
+    cfg = Config(scene_name=scene, scene=scene_obj, source_name=src_name, source=source_obj, **sections,
+                 method_name=method)
+    cfg = _derived_defaults(cfg, SCENES[scene], explicit | set(method_values))
     SCENES[scene].check(cfg)
     check_budget(cfg)
     if cfg.run.end_time is None:

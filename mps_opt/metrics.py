@@ -69,6 +69,30 @@ def window_mask(t: np.ndarray, start: float) -> np.ndarray:
     return m
 
 
+def detrended_std(t: np.ndarray, y: np.ndarray) -> tuple[float, float]:
+    """(std of y about its least-squares line in t, slope of that line in y units per s): the fluctuation of a
+    probe series without the slow drift of a settling tank. Population std (ddof 0), like np.std; NaN for < 3
+    samples."""
+    t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
+    if t.size < 3 or not np.all(np.isfinite(y)):
+        return float("nan"), float("nan")
+    tc = t - t.mean()
+    slope = float(np.dot(tc, y - y.mean()) / np.dot(tc, tc))
+    resid = y - y.mean() - slope * tc
+    return float(np.sqrt(np.mean(resid**2))), slope
+
+
+def settle_time(t: np.ndarray, speed: np.ndarray, start: float, limit: float) -> float:
+    """The settling test: first sample time >= start (s) from which every sampled speed stays below ``limit``;
+    NaN if the series never settles (its last sample is at or above the limit, or no sample is late enough)."""
+    t, speed = np.asarray(t, dtype=float), np.asarray(speed, dtype=float)
+    late = t >= start
+    above = np.flatnonzero(late & ~(speed < limit))
+    first = int(np.flatnonzero(late)[0]) if late.any() else t.size
+    idx = first if above.size == 0 else int(above[-1]) + 1
+    return float(t[idx]) if idx < t.size else float("nan")
+
+
 def interp_front(t_sim: np.ndarray, x_sim: np.ndarray, t_query: np.ndarray) -> np.ndarray:
     """Surge-front position at the query times by linear interpolation (NaN outside the simulated range)."""
     out = np.interp(t_query, t_sim, x_sim, left=np.nan, right=np.nan)

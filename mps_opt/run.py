@@ -12,12 +12,13 @@ import os
 import sys
 import time
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 
 import numpy as np
 
 from . import SOLVER_VERSION, __version__
 from .config import SCHEMA_VERSION, Config, ConfigError, resolve
+from .methods import METHODS
+from .io.output_paths import check_json_path, check_out_dir, os_reason
 from .scenes.base import StepSeries
 
 RECORD_SCHEMA = 1
@@ -40,7 +41,8 @@ class RunResult:
     def to_record(self) -> dict:
         """The JSON record (schema RECORD_SCHEMA): status, reason, resolved config, metrics, timings."""
         return {"schema": RECORD_SCHEMA, "config_schema": SCHEMA_VERSION, "mps_opt": __version__,
-                "solver_version": SOLVER_VERSION, "status": self.status, "reason": self.reason,
+                "solver_version": SOLVER_VERSION, "method": self.config.method_name, "seed": self.config.run.seed,
+                "status": self.status, "reason": self.reason,
                 "diverged_at": self.diverged_at, "config": self.config.to_dict(), "metrics": _clean(self.metrics),
                 "timings": _clean(self.timings), "info": _clean(self.info), "profiles": _clean(self.profiles)}
 
@@ -133,13 +135,15 @@ def simulate(cfg: Config, out_dir: str | os.PathLike | None = None) -> RunResult
     from .io.rundir import RunWriter
     from .kernel.escape import Container, park_escaped
     from .kernel.health import fluid_health
-    from .kernel.particles import FLUID
+    from .kernel.particles import FLUID, jittered_fluid
     from .kernel.timestep import STAGES, advance, initial_state
     from .scenes import SCENES
 
     numba.set_num_threads(min(cfg.run.threads, numba.config.NUMBA_NUM_THREADS))
     wall0 = time.perf_counter()
     scene = SCENES[cfg.scene_name].build(cfg)
+    if cfg.run.seed is not None:
+        scene.pos = jittered_fluid(scene.pos, scene.ptype, cfg.run.jitter * scene.l0, cfg.run.seed)
     dim = scene.pos.shape[1]
     compile_s = _warmup(cfg, dim)
     setup = kernel_setup(cfg, scene.l0, dim, scene.nu)
@@ -253,6 +257,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--dh", help="particle size / reference length (scene.dh)")
     p.add_argument("--source", help="source term: standard, kondo_koshizuka, tanaka_masunaga, khayyer_gotoh_hs, "
                                     "khayyer_gotoh_ecs")
+    p.add_argument("--method", help="named method (source term, its parameters and kernel switches; "
+                                    "mps_opt.methods): " + ", ".join(METHODS))
     p.add_argument("--beta", help="source.beta (selects kondo_koshizuka unless --source is given)")
     p.add_argument("--gamma", help="source.gamma")
     p.add_argument("--end-time", help="run.end_time in s")
@@ -276,73 +282,13 @@ def _parse_set(item: str) -> tuple[str, str]:
 def config_from_args(args: argparse.Namespace) -> Config:
     """Resolve CLI arguments into a validated Config (ConfigError on any bad value)."""
     overrides: dict = dict(_parse_set(item) for item in args.set)
-    shorthands = {"dim": "scene.dim", "dh": "scene.dh", "beta": "source.beta", "gamma": "source.gamma",
+    shorthands = {"method": "method.name", "dim": "scene.dim", "dh": "scene.dh", "beta": "source.beta", "gamma": "source.gamma",
                   "end_time": "run.end_time", "threads": "run.threads"}
     for attr, key in shorthands.items():
         value = getattr(args, attr)
         if value is not None:
             overrides[key] = value
     return resolve(args.scene, overrides, source=args.source)
-
-
-RUN_DIR_FILES = ("config.toml", "record.json", "timeseries.csv", "run.pvd")
-"""Files simulate() writes into --out (io.rundir.RunWriter), besides the snapshots/ folder."""
-
-
-def _os_reason(exc: OSError) -> str:
-    """'Permission denied: /x/y' from an OSError (strerror and file name, without the errno prefix)."""
-    where = f": {exc.filename}" if exc.filename else ""
-    return f"{exc.strerror or exc}{where}"
-
-
-def _probe_write(folder: Path) -> None:
-    """Create and delete a hidden file in `folder`: the only check of writability that also holds for root, ACLs
-    and read-only mounts (os.access does not). OSError if it cannot be written."""
-    import tempfile
-
-    with tempfile.NamedTemporaryFile(dir=folder, prefix=".mps-write-check-"):
-        pass
-
-
-def check_json_path(path: str | None) -> None:
-    """ConfigError unless the record can be written to --json `path`: '-', an existing non-regular file one may
-    write (e.g. /dev/stdout, written in place), or a file in an existing, writable folder (written atomically
-    there; through a symlink, the folder of the file it names)."""
-    if path is None or path == "-":
-        return
-    p = Path(path)
-    if p.is_dir():
-        raise ConfigError(f"--json {path}: is a directory; give a file name")
-    if p.exists() and not p.is_file():
-        if not os.access(p, os.W_OK):
-            raise ConfigError(f"--json {path}: not writable")
-        return
-    folder = Path(os.path.realpath(p)).parent if p.is_symlink() else p.parent
-    if not folder.is_dir():
-        what = "is not a directory" if folder.exists() else "does not exist"
-        raise ConfigError(f"--json {path}: folder {folder} {what}")
-    try:
-        _probe_write(folder)
-    except OSError as exc:
-        raise ConfigError(f"--json {path}: cannot write in folder {folder} ({_os_reason(exc)})") from None
-
-
-def check_out_dir(path: str | None) -> None:
-    """ConfigError unless --out `path` is a writable directory, which it creates (with snapshots/) as the run
-    would; refused too when one of the run's output names there is taken by a directory."""
-    if path is None:
-        return
-    p = Path(path)
-    if p.exists() and not p.is_dir():
-        raise ConfigError(f"--out {path}: exists and is not a directory")
-    try:
-        (p / "snapshots").mkdir(parents=True, exist_ok=True)
-        _probe_write(p)
-    except OSError as exc:
-        raise ConfigError(f"--out {path}: cannot create or write the run directory ({_os_reason(exc)})") from None
-    taken = [name for name in RUN_DIR_FILES if (p / name).is_dir()]
-    if taken:
-        raise ConfigError(f"--out {path}: {', '.join(taken)} exist(s) there as a directory")
 
 
 def _thread_warning(cfg: Config) -> str | None:
@@ -373,7 +319,7 @@ def _deliver(result: RunResult, args: argparse.Namespace) -> None:
         try:
             write_atomic(args.json, json.dumps(record, indent=2) + "\n")
         except OSError as exc:
-            failed.append(f"--json {args.json} ({_os_reason(exc)})")
+            failed.append(f"--json {args.json} ({os_reason(exc)})")
     if args.json == "-" or failed:
         print(json.dumps(record, indent=2))
     if failed:

@@ -1,6 +1,6 @@
 """The input space of a response surface: named inputs, each with the interval (its *domain*) that maps to
 [0, 1], linearly or in log10. Surfaces are fitted in the unit cube, so one set of GP length-scale bounds
-(mps_opt.surrogate.LENGTH_SCALE_BOUNDS, in domain units) fits every study, whatever the inputs' units.
+(mps_opt.analysis.surrogate.LENGTH_SCALE_BOUNDS, in domain units) fits every study, whatever the inputs' units.
 
 A domain of [0, 1] on a linear input is the identity map (x - 0) / (1 - 0) = x, exactly in floating point:
 the (beta, gamma) studies fit on the raw values, as they always did.

@@ -171,11 +171,11 @@ def run_fake_study(study, out: Path) -> dict:
     """Every design run of ``study`` through ``fake_still_water`` (serial, into ``out``), then ``report DIR``'s
     analysis and report (``report_study``: the study read back from config.toml, no simulation); the summary."""
     from mps_opt import SOLVER_VERSION as solver_version
-    from mps_opt.sweep.driver import run_designs
-    from mps_opt.sweep.executors import SerialExecutor
+    from mps_opt.runs.driver import run_designs
+    from mps_opt.runs.executors import SerialExecutor
     from mps_opt.sweep.pipeline import report_study, write_config
-    from mps_opt.sweep.store import RunStore
-    from mps_opt.sweep.study import expand
+    from mps_opt.runs.store import RunStore
+    from mps_opt.study.definition import expand
 
     out.mkdir(parents=True, exist_ok=True)
     write_config(study, out)
@@ -264,7 +264,7 @@ gamma = [0.1, 1.0]
 
 def fake_study(name: str, directory: Path):
     """FAKE_STUDIES[name] written to ``directory`` and loaded (the path is the study's source)."""
-    from mps_opt.sweep.study import load_study
+    from mps_opt.study.definition import load_study
 
     path = directory / f"fake-{name}.toml"
     path.write_text(FAKE_STUDIES[name])

@@ -32,9 +32,9 @@ def _labels_key(labels: Mapping[str, Any]) -> tuple:
 
 def load_table(run_dir: Path, study) -> pd.DataFrame:
     """The results table of the stored records, rows in ``expand(study)`` order."""
-    from mps_opt.sweep.results import _flatten_dicts, _numeric
-    from mps_opt.sweep.store import RunStore
-    from mps_opt.sweep.study import expand
+    from mps_opt.runs.results import _flatten_dicts, _numeric
+    from mps_opt.runs.store import RunStore
+    from mps_opt.study.definition import expand
 
     by_labels = {}
     for path in sorted((run_dir / "records").glob("*.json")):
@@ -48,15 +48,15 @@ def load_table(run_dir: Path, study) -> pd.DataFrame:
 
 
 def _plain(obj: Any) -> Any:
-    from mps_opt.sweep.summary import jsonable
+    from mps_opt.analysis.summary import jsonable
 
     return json.loads(json.dumps(jsonable(obj), allow_nan=False))
 
 
 def answer(analysis) -> dict[str, Any]:
     """What the study answers, as plain JSON: optimum, P(feasible), areas, predictions, Q2, Pareto, summary."""
-    from mps_opt.select import p_feasible
-    from mps_opt.sweep.summary import build_summary
+    from mps_opt.analysis.select import p_feasible
+    from mps_opt.analysis.summary import build_summary
 
     grid = (POINTS[:, :1], POINTS[:, 1:])
     out: dict[str, Any] = {"resolutions": [r.label for r in analysis.resolutions], "policies": {}}

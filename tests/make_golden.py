@@ -27,8 +27,8 @@ from golden import DATA, answer, load_table  # noqa: E402
 
 
 def _answer(run_dir: Path) -> None:
-    from mps_opt.sweep.analysis import analyse
-    from mps_opt.sweep.study import load_study
+    from mps_opt.analysis.study_analysis import analyse
+    from mps_opt.study.definition import load_study
 
     study = load_study(run_dir / "config.toml")
     result = answer(analyse(load_table(run_dir, study), study))
@@ -47,11 +47,11 @@ def smoke(src: Path) -> Path:
 
 def paper_fake() -> Path:
     from mps_opt import SOLVER_VERSION
-    from mps_opt.sweep.driver import run_designs
-    from mps_opt.sweep.executors import SerialExecutor
+    from mps_opt.runs.driver import run_designs
+    from mps_opt.runs.executors import SerialExecutor
     from mps_opt.sweep.pipeline import write_config
-    from mps_opt.sweep.store import RunStore
-    from mps_opt.sweep.study import expand, load_study
+    from mps_opt.runs.store import RunStore
+    from mps_opt.study.definition import expand, load_study
 
     dst = DATA / "golden-paper-fake"
     shutil.rmtree(dst, ignore_errors=True)

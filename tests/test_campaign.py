@@ -11,8 +11,8 @@ import pandas as pd
 import pytest
 
 from mps_opt.sweep.campaign import expand_campaign, load_campaign, parse_campaign
-from mps_opt.sweep.campaign_reports import classify, pareto_front, stability_report
-from mps_opt.sweep.study import StudyError
+from mps_opt.report.case_studies import classify, pareto_front, stability_report
+from mps_opt.study.definition import StudyError
 
 TINY = {
     "schema": 1, "kind": "cases",

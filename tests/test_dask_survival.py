@@ -3,9 +3,9 @@ so the run gets its record and nothing is lost (robustness issue, item 1)."""
 from __future__ import annotations
 
 from fake_runs import SOLVER_VERSION, crash_once, make_designs
-from mps_opt.sweep.driver import run_designs
-from mps_opt.sweep.executors import make_executor
-from mps_opt.sweep.store import RunStore
+from mps_opt.runs.driver import run_designs
+from mps_opt.runs.executors import make_executor
+from mps_opt.runs.store import RunStore
 
 
 def test_dask_local_survives_a_killed_worker(tmp_path):

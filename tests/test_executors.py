@@ -12,9 +12,9 @@ import pytest
 
 import fake_runs
 from fake_runs import SOLVER_VERSION, fake_run, make_designs, probe_worker, touch_warmup
-from mps_opt.sweep.driver import execute_run, run_designs
-from mps_opt.sweep.executors import EXECUTORS, SerialExecutor, make_executor
-from mps_opt.sweep.store import RunStore, run_key
+from mps_opt.runs.driver import execute_run, run_designs
+from mps_opt.runs.executors import EXECUTORS, SerialExecutor, make_executor
+from mps_opt.runs.store import RunStore, run_key
 
 # 6 runs: 4 ok, 1 diverged (0.9 + 0.8 > 1.5), 1 raising
 DESIGNS = make_designs([0.2, 0.5, 0.9], [0.3, 0.8], raise_for=(0.2, 0.8))
@@ -179,7 +179,7 @@ def test_progress_lines_when_ci(tmp_path, monkeypatch):
 def test_run_killing_its_worker_fails_after_retries(tmp_path):
     """The pool is rebuilt after each worker death; the run that kills its worker every time gets a
     failed record after WORKER_RETRIES re-submissions, the other run is unaffected."""
-    from mps_opt.sweep.executors import WORKER_RETRIES
+    from mps_opt.runs.executors import WORKER_RETRIES
 
     designs = make_designs([0.1], [0.2, 0.3])
     designs[0]["run_config"]["run"]["exit_worker"] = True

@@ -101,7 +101,7 @@ def test_ic0_factor_is_exact_where_no_fill_in_is_dropped():
     """IC(0) of a tridiagonal SPD matrix drops nothing, so L L^T reproduces A (lower part by rows + 1/diag)."""
     import scipy.sparse as sp
 
-    from mps_opt.kernel.solvers import ic0_factor
+    from mps_opt.kernel.preconditioners import ic0_factor
 
     m = 40
     A = sp.diags([-np.ones(m - 1), 2.5 * np.ones(m), -np.ones(m - 1)], [-1, 0, 1], format="csr")
@@ -132,7 +132,7 @@ def _upper_factor(f):
 
 def test_ric0_without_relaxation_is_ic0():
     """omega = 0 moves no fill to the diagonal, so the right-looking factor U equals the left-looking IC(0) L^T."""
-    from mps_opt.kernel.solvers import ic0_factor, ric0_factor
+    from mps_opt.kernel.preconditioners import ic0_factor, ric0_factor
 
     indptr, indices, data, A = _ppe_csr()
     lptr, lidx, lval, dinv = ic0_factor(indptr, indices, data)
@@ -148,7 +148,7 @@ def test_mic0_keeps_the_row_sums_and_ic0_does_not():
     """Gustafsson's modification: with omega = 1 the dropped fill goes to the diagonal, so U^T U 1 = A 1 exactly;
     off the diagonal U^T U matches A on A's pattern for any omega, and IC(0) (omega = 0) matches its diagonal
     instead of its row sums."""
-    from mps_opt.kernel.solvers import ric0_factor
+    from mps_opt.kernel.preconditioners import ric0_factor
 
     indptr, indices, data, A = _ppe_csr()
     one = np.ones(A.shape[0])

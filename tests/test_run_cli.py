@@ -12,6 +12,7 @@ import sys
 import pytest
 
 from mps_opt import run as run_mod
+from mps_opt.io import output_paths
 from mps_opt.config import resolve
 from mps_opt.run import RunResult, main
 
@@ -104,12 +105,12 @@ def test_unwritable_folders_are_refused_even_as_root(tmp_path, monkeypatch):
     def denied(folder):
         raise PermissionError(errno.EACCES, "Permission denied", str(folder))
 
-    monkeypatch.setattr(run_mod, "_probe_write", denied)
+    monkeypatch.setattr(output_paths, "_probe_write", denied)
     with pytest.raises(ConfigError, match=r"^--json .*x\.json: cannot write in folder .*\(Permission denied: "):
-        run_mod.check_json_path(str(tmp_path / "x.json"))
+        output_paths.check_json_path(str(tmp_path / "x.json"))
     with pytest.raises(ConfigError, match=r"^--out .*: cannot create or write the run directory \(Permission denied"):
-        run_mod.check_out_dir(str(tmp_path / "run"))
-    run_mod.check_json_path("-")  # stdout needs no check
+        output_paths.check_out_dir(str(tmp_path / "run"))
+    output_paths.check_json_path("-")  # stdout needs no check
 
 
 @pytest.mark.parametrize("args,words", [

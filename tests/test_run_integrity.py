@@ -133,7 +133,7 @@ def test_still_water_viscosity_keeps_the_screened_reynolds_number():
 def test_shape_table_marks_each_goal_and_reynolds_number():
     import pandas as pd
 
-    from mps_opt.sweep.shape_report import DEFAULT_GOALS, shape_table
+    from mps_opt.report.still_water_shapes import DEFAULT_GOALS, shape_table
 
     df = pd.DataFrame({"key": ["a", "b", "c"], "group": "g", "method": "m", "status": ["ok", "ok", "diverged"],
                        "max_velocity": [0.01, 0.09, np.nan], "gradient_error_pct": [0.1, 0.1, np.nan],

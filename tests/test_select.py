@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from mps_opt.select import (
+from mps_opt.analysis.select import (
     Threshold,
     area_fraction,
     choose_optimum,
@@ -20,7 +20,7 @@ from mps_opt.select import (
     parse_thresholds,
     pareto_front,
 )
-from mps_opt.surrogate import SurfaceSpec, fit_surface
+from mps_opt.analysis.surrogate import SurfaceSpec, fit_surface
 
 pytestmark = pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
 

@@ -1,5 +1,6 @@
 """Still water in a 2D tank (d/h = 0.025, 1.5 s): every registered source term is stable and hydrostatic;
-Kondo-Koshizuka at the report's optimum is quieter than standard MPS (report: 3.5 % -> 1.5 %)."""
+Kondo-Koshizuka at the report's optimum meets the report's accuracy goals. How much quieter one method is than
+another is a replicated measurement (benchmarks/method_comparison.py, README), not a single-run assertion."""
 import numpy as np
 import pytest
 
@@ -40,12 +41,10 @@ def test_published_cmps_local_minimum_cannot_hold_still_water():
     assert r.status == "diverged" and r.reason
 
 
-def test_kondo_koshizuka_optimum_halves_pressure_oscillation():
-    std = cached_run("still_water", **{"source.beta": 1.0, "source.gamma": 1.0})
+def test_kondo_koshizuka_at_the_report_optimum_meets_the_reports_accuracy_goals():
     opt = cached_run("still_water", **{"source.beta": 0.64, "source.gamma": 0.15})
-    assert std.status == "ok" and opt.status == "ok"
-    s, o = std.metrics, opt.metrics
-    assert o["pressure_std_pct"] <= 0.5 * s["pressure_std_pct"]
+    assert opt.status == "ok"
+    o = opt.metrics
     assert o["gradient_error_pct"] < 0.5
     assert o["compression_ratio"] > 0.9
     assert o["max_velocity"] < 0.05

@@ -17,10 +17,10 @@ import pandas as pd
 import pytest
 
 from fake_runs import REPO_ROOT, SOLVER_VERSION, TESTS_DIR, fake_run, make_designs
-from mps_opt.sweep import store as store_mod
-from mps_opt.sweep.driver import run_designs
-from mps_opt.sweep.executors import make_executor
-from mps_opt.sweep.store import CorruptRecordError, RunStore, canonical_json, run_key
+from mps_opt.runs import store as store_mod
+from mps_opt.runs.driver import run_designs
+from mps_opt.runs.executors import make_executor
+from mps_opt.runs.store import CorruptRecordError, RunStore, canonical_json, run_key
 
 CONFIG = {"scene": {"name": "dam_break", "dh": 0.01},
           "source": {"name": "kondo", "beta": 0.1, "gamma": 0.2},
@@ -72,7 +72,7 @@ def test_key_stable_across_processes():
     code = textwrap.dedent(f"""
         import json, sys
         sys.path.insert(0, {str(REPO_ROOT)!r})
-        from mps_opt.sweep.store import run_key
+        from mps_opt.runs.store import run_key
         print(run_key(json.loads(sys.argv[1]), "v1"))
     """)
     keys = set()
@@ -179,9 +179,9 @@ _SWEEP_SCRIPT = """
 import sys
 sys.path[:0] = [{tests!r}, {root!r}]
 from fake_runs import SOLVER_VERSION, fake_run, make_designs
-from mps_opt.sweep.driver import run_designs
-from mps_opt.sweep.executors import make_executor
-from mps_opt.sweep.store import RunStore
+from mps_opt.runs.driver import run_designs
+from mps_opt.runs.executors import make_executor
+from mps_opt.runs.store import RunStore
 
 if __name__ == "__main__":
     designs = make_designs({betas!r}, {gammas!r}, sleep=0.3, call_log=sys.argv[2])

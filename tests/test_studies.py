@@ -8,9 +8,9 @@ import tomllib
 import pytest
 
 from mps_opt import SOLVER_VERSION
-from mps_opt.sweep.store import run_key
+from mps_opt.runs.store import run_key
 from mps_opt.sweep.campaign import is_campaign
-from mps_opt.sweep.study import (
+from mps_opt.study.definition import (
     StudyError, available_studies, expand, load_study, parse_study, study_to_dict,
 )
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from sklearn.gaussian_process import GaussianProcessRegressor
 
-from mps_opt.surrogate import (
+from mps_opt.analysis.surrogate import (
     ConstantStability,
     SurfaceSpec,
     divergence_classifier,

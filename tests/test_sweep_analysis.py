@@ -12,9 +12,9 @@ import pandas as pd
 import pytest
 
 from mps_opt.report import render_report
-from mps_opt.sweep.analysis import analyse, filter_surfaces
-from mps_opt.sweep.study import parse_study
-from mps_opt.sweep.summary import build_summary
+from mps_opt.analysis.study_analysis import analyse, filter_surfaces
+from mps_opt.study.definition import parse_study
+from mps_opt.analysis.summary import build_summary
 
 LEVELS = [0.1, 0.325, 0.55, 0.775, 1.0]
 

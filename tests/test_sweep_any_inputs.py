@@ -16,8 +16,8 @@ import pytest
 from fake_runs import fake_study, run_fake_study
 from helpers import run_sweep_cli
 from mps_opt.sweep import predict
-from mps_opt.sweep.analysis import load_surrogates
-from mps_opt.sweep.study import StudyError, expand, load_study, parse_study
+from mps_opt.analysis.study_analysis import load_surrogates
+from mps_opt.study.definition import StudyError, expand, load_study, parse_study
 
 FIGURES = {1: ("fig3_curves", "fig4_filter_curves", "fig_p_feasible_curves", "fig2_compression_vs_gamma"),
            3: ("fig3_slices", "fig_profiles", "fig4_filter_slices", "fig_p_feasible_slices", "fig2_compression"),

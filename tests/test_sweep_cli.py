@@ -13,8 +13,8 @@ from helpers import E2E_STUDY, run_sweep_cli
 
 import mps_opt.run
 from mps_opt import SOLVER_VERSION
-from mps_opt.sweep.store import RunStore, run_key
-from mps_opt.sweep.study import expand, load_study
+from mps_opt.runs.store import RunStore, run_key
+from mps_opt.study.definition import expand, load_study
 
 METRICS = ("max_velocity", "gradient_error_pct", "compression_ratio", "pressure_std_pct",
            "pressure_scatter_pct", "probe_mean_error_pct")

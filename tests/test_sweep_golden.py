@@ -10,8 +10,8 @@ import json
 import pytest
 
 from golden import DATA, answer, compare, load_table
-from mps_opt.sweep.analysis import analyse
-from mps_opt.sweep.study import load_study
+from mps_opt.analysis.study_analysis import analyse
+from mps_opt.study.definition import load_study
 
 
 @pytest.mark.parametrize("name", ["golden-smoke", "golden-paper-fake"])

@@ -14,8 +14,8 @@ import pytest
 from fake_runs import FAKE_STUDIES
 from mps_opt.config import ConfigError, parse_set
 from mps_opt.sweep.cli import main
-from mps_opt.sweep.designs import DESIGNS
-from mps_opt.sweep.study import StudyError, expand, load_study, parse_study, study_to_dict
+from mps_opt.study.designs import DESIGNS
+from mps_opt.study.definition import StudyError, expand, load_study, parse_study, study_to_dict
 
 
 def _data(name: str = "d3") -> dict:

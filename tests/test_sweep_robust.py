@@ -23,11 +23,11 @@ from pathlib import Path
 import pytest
 
 from fake_runs import REPO_ROOT, SOLVER_VERSION, TESTS_DIR, fake_run, make_designs
-from mps_opt.sweep import store as store_mod
+from mps_opt.runs import store as store_mod
 from mps_opt.sweep.cli import main
-from mps_opt.sweep.driver import run_designs
-from mps_opt.sweep.executors import UNBLAMED_BREAKAGES, make_executor
-from mps_opt.sweep.store import DirBusyError, DirLock, RunStore, run_key
+from mps_opt.runs.driver import run_designs
+from mps_opt.runs.executors import UNBLAMED_BREAKAGES, make_executor
+from mps_opt.runs.store import DirBusyError, DirLock, RunStore, run_key
 
 # --------------------------------------------------------------------------- helpers
 
@@ -145,9 +145,9 @@ _KILL_SCRIPT = """
 import sys
 sys.path[:0] = [{tests!r}, {root!r}]
 from fake_runs import SOLVER_VERSION, fake_run, make_designs
-from mps_opt.sweep.driver import run_designs
-from mps_opt.sweep.executors import make_executor
-from mps_opt.sweep.store import RunStore
+from mps_opt.runs.driver import run_designs
+from mps_opt.runs.executors import make_executor
+from mps_opt.runs.store import RunStore
 
 if __name__ == "__main__":
     store = RunStore(sys.argv[1])
@@ -195,7 +195,7 @@ def test_a_broken_pools_worker_starts_no_further_call(monkeypatch):
     the call runs twice once resubmitted."""
     import multiprocessing
 
-    from mps_opt.sweep import healing_pool
+    from mps_opt.runs import healing_pool
 
     ran, started = [], multiprocessing.get_context("spawn").SimpleQueue()
     halted = multiprocessing.get_context("spawn").RawValue("b", 0)
@@ -373,7 +373,7 @@ def test_workers_end_with_the_sweep(tmp_path, sig):
 _HOLDER = """
 import sys, time
 sys.path.insert(0, {root!r})
-from mps_opt.sweep.store import DirLock
+from mps_opt.runs.store import DirLock
 lock = DirLock(sys.argv[1]).acquire()
 print("locked", flush=True)
 time.sleep(float(sys.argv[2]))
@@ -524,7 +524,7 @@ def test_cli_run_dir_files_are_not_private(tiny_dir):
 
 
 def test_healing_pool_cancel_and_shutdown(tmp_path):
-    from mps_opt.sweep.executors import HealingProcessPool
+    from mps_opt.runs.executors import HealingProcessPool
 
     pool = HealingProcessPool(1)
     try:

@@ -1,6 +1,6 @@
 """Atomic file replacement for run outputs: write a hidden temporary file next to the target, then
 os.replace, so a reader (ParaView, a resumed sweep) never sees a half-written file. The sweep store adds fsync
-on top for records (mps_opt.sweep.store)."""
+on top for records (mps_opt.runs.store)."""
 from __future__ import annotations
 
 import os

@@ -11,7 +11,6 @@ import math
 import os
 import xml.etree.ElementTree as ET
 from collections.abc import Iterable, Mapping
-from pathlib import Path
 from typing import Union
 
 import numpy as np

@@ -36,7 +36,6 @@ class Container:
     def of_scene(cls, pos: np.ndarray, ptype: np.ndarray, box_lo: np.ndarray, box_hi: np.ndarray,
                  list_radius: float) -> "Container":
         """From the initial walls (any non-fluid particle) and the scene box; without walls, the box itself."""
-        dim = pos.shape[1]
         walls = ptype != FLUID
         lo, hi = np.array(box_lo, dtype=np.float64), np.array(box_hi, dtype=np.float64)
         wall_top = float(hi[-1])

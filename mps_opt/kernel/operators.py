@@ -8,7 +8,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .particles import DUMMY, FLUID, WALL
+from .particles import DUMMY, FLUID
 from .weights import components, dist2, offset, weight
 
 

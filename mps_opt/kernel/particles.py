@@ -12,3 +12,16 @@ LOST = 3
 (no neighbours, so every operator ignores it), counted as volume loss (kernel.escape)."""
 
 TYPE_NAMES = {FLUID: "fluid", WALL: "wall", DUMMY: "dummy", LOST: "lost"}
+
+
+def jittered_fluid(pos, ptype, amplitude: float, seed: int):
+    """Positions with every fluid particle moved by an independent uniform offset in [-amplitude, amplitude]
+    per coordinate (m), drawn from numpy's PCG64 with ``seed``; walls stay on their lattice. One seed, one
+    realisation: the draw depends only on the seed and the particle count and order, so it is bit-identical."""
+    import numpy as np
+
+    rng = np.random.default_rng(seed)
+    out = np.array(pos, dtype=np.float64, copy=True)
+    fluid = ptype == FLUID
+    out[fluid] += rng.uniform(-amplitude, amplitude, size=(int(fluid.sum()), out.shape[1]))
+    return out

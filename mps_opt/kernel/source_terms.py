@@ -9,8 +9,9 @@ over-damped at the report's beta = 0.64, gamma = 0.15); with n* in its place the
 of modulus > 1 there (mps-notes.md; checked in tests/test_source_terms.py).
 
 `density_based` sources (a density error drives the PPE) get the PPE Laplacian scaled by the lattice
-projection gain (kernel.consistent_ppe, docs/kernel.md); the divergence-based HS/ECS do not, because their
-renormalised divergence of the correction velocity already equals the lambda-Laplacian of p."""
+projection gain (kernel.consistent_ppe, docs/kernel.md); the divergence-based Tanaka-Masunaga, HS and ECS do
+not: for HS/ECS the renormalised divergence of the correction velocity already equals the lambda-Laplacian of
+p, and Tanaka-Masunaga's <div u*> term is a divergence too (its small gamma term is a correction)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -105,6 +106,8 @@ class TanakaMasunaga(SourceTerm):
 
     gamma: float = param(0.05, lo=0.0, hi=1.0, lo_open=True, doc="weight of the density-error term")
     needs_divergence: ClassVar[bool] = True
+    density_based: ClassVar[bool] = False  # driven by <div u*>, like HS: no projection gain (mps-kernel-4;
+    # before, it got the gain against the rule above)
 
     def rhs(self, s: SourceInputs) -> np.ndarray:
         return -s.div_u_star / s.dt + self.gamma * (s.n_k - s.n0) / (s.n0 * s.dt**2)

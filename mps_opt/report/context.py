@@ -9,7 +9,7 @@ from typing import Any
 
 from matplotlib.figure import Figure
 
-from mps_opt.sweep.analysis import Analysis
+from mps_opt.analysis.study_analysis import Analysis
 
 __all__ = ["ReportContext", "FigureSpec", "REPORT_DIR"]
 
@@ -32,7 +32,7 @@ class ReportContext:
 
     @property
     def axes(self) -> tuple[Any, ...]:
-        """The study's axes (mps_opt.sweep.axes.Axis), in column order."""
+        """The study's axes (mps_opt.study.axes.Axis), in column order."""
         return self.analysis.study.axes
 
     @property

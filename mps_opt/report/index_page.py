@@ -10,8 +10,8 @@ from typing import Any
 from mps_opt.report.context import ReportContext
 from mps_opt.report.style import display
 from mps_opt.report.tables import fmt, frame_table, md_table, names_text, point_text
-from mps_opt.select import parse_thresholds
-from mps_opt.sweep.analysis import METRICS, passes_filter
+from mps_opt.analysis.select import parse_thresholds
+from mps_opt.analysis.study_analysis import METRICS, passes_filter
 
 __all__ = ["render_index", "SECTIONS", "RUNS_TABLE_LIMIT"]
 

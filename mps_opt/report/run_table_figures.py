@@ -13,8 +13,8 @@ from matplotlib.ticker import NullFormatter
 
 from mps_opt.report.context import FigureSpec, ReportContext
 from mps_opt.report.style import display, new_figure
-from mps_opt.select import parse_thresholds
-from mps_opt.sweep.analysis import rows_of
+from mps_opt.analysis.select import parse_thresholds
+from mps_opt.analysis.study_analysis import rows_of
 
 __all__ = ["FIGURES"]
 

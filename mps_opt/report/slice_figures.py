@@ -15,8 +15,8 @@ from matplotlib.figure import Figure
 from mps_opt.report.context import FigureSpec, ReportContext
 from mps_opt.report.style import display, label_axes, new_figure
 from mps_opt.report.surface_figures import FEASIBLE_CMAP, P_LEVELS
-from mps_opt.select import Grid, grid_points, parse_thresholds
-from mps_opt.sweep.analysis import filter_surfaces, rows_of
+from mps_opt.analysis.select import Grid, grid_points, parse_thresholds
+from mps_opt.analysis.study_analysis import filter_surfaces, rows_of
 
 __all__ = ["FIGURES", "slice_grid", "profile_grid", "axis_pairs"]
 

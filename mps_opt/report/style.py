@@ -59,7 +59,7 @@ def mark_points(ax: Axes, optimum: Mapping[str, Any] | None, legend: bool = Fals
                 axes: Sequence[Any], standard: Mapping[str, float] | None = None) -> None:
     """Star at the study's standard point (if any); circle at the optimum (open if it is not feasible).
 
-    ``axes`` are the two plotted study axes (mps_opt.sweep.axes.Axis: x, then y)."""
+    ``axes`` are the two plotted study axes (mps_opt.study.axes.Axis: x, then y)."""
     x, y = axes[0].name, axes[1].name
     if standard is not None:
         ax.plot([standard[x]], [standard[y]], marker="*", ms=13, color="gold", mec="black", ls="none",

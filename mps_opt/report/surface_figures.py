@@ -10,8 +10,8 @@ from matplotlib.figure import Figure
 
 from mps_opt.report.context import FigureSpec, ReportContext
 from mps_opt.report.style import display, label_axes, mark_points, new_figure
-from mps_opt.select import parse_thresholds
-from mps_opt.sweep.analysis import rows_of
+from mps_opt.analysis.select import parse_thresholds
+from mps_opt.analysis.study_analysis import rows_of
 
 __all__ = ["FIGURES"]
 

@@ -11,7 +11,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..kernel.params import ConfigError, param
-from ..kernel.particles import FLUID
 from .. import metrics as M
 from . import register_scene
 from .base import SceneSetup
@@ -33,6 +32,10 @@ class StillWaterParams:
                                  doc="width (2D) or diameter (3D) / height, instead of giving width or diameter")
     freeboard: float = param(0.3, lo=0.05, hi=5.0, doc="wall height above the water / height")
     window_start: float = param(1.0 / 3.0, lo=0.0, hi=1.0, hi_open=True, doc="measuring window start / end time")
+    settle_speed: float = param(0.1, lo=0.0, hi=10.0, lo_open=True,
+                                doc="settling test: the detrended probe window starts once every sampled max fluid "
+                                    "speed stays below this x sqrt(g h), not before window_start, and must keep "
+                                    "a third of the run")
     probe_height: float = param(0.1, lo=0.0, hi=1.0, lo_open=True, hi_open=True,
                                 doc="pressure probe height above the floor / height (at the tank centre)")
 
@@ -41,10 +44,11 @@ class StillWaterSampler:
     """Per sample: max speed, hydrostatic fit over inner fluid, probe pressure, surface height; max_velocity is
     the largest |u| of any step in the window (run loop), the rest are window statistics of the samples."""
 
-    def __init__(self, setup_info: dict, rho: float, g: float, window_start: float):
+    def __init__(self, setup_info: dict, rho: float, g: float, window_start: float, settle_speed: float = 0.1):
         self.i = setup_info
         self.rho, self.g = rho, g
         self.window_start = window_start
+        self.settle_speed = settle_speed
         self.rows: list[tuple] = []
 
     def sample(self, t, pos, vel, p, dirichlet, fluid):
@@ -65,12 +69,24 @@ class StillWaterSampler:
         t, speed, slope, probe, surface, scatter = a.T
         w = M.window_mask(t, self.window_start)
         grad_err = np.abs(slope / (rho * g) - 1.0) * 100.0
+        # detrended probe std over the settled part of the run (settling test: metrics.settle_time), which must
+        # leave at least a third of the run; otherwise over the measuring window all the same, flagged settled = 0
+        settled_at = M.settle_time(t, speed, float(t[w][0]), self.settle_speed * math.sqrt(g * h))
+        if np.isfinite(settled_at) and t[-1] - settled_at < t[-1] / 3.0 - 1e-9:
+            settled_at = float("nan")
+        sw = t >= settled_at if np.isfinite(settled_at) else w
+        detrended, drift = M.detrended_std(t[sw], probe[sw])
         metrics = {
             "max_velocity": steps.window_max(min(self.window_start, float(t[w][0]))) / math.sqrt(g * h),
             "gradient_error_pct": float(np.mean(grad_err[w])),
             "compression_ratio": float(np.mean(surface[w]) / self.i["h0_measured"]),
             "final_compression_ratio": float(surface[-1] / self.i["h0_measured"]),
             "pressure_std_pct": float(np.std(probe[w]) / (rho * g * h) * 100.0),
+            "pressure_std_detrended_pct": detrended / (rho * g * h) * 100.0,
+            "pressure_drift_pct_per_s": drift / (rho * g * h) * 100.0,
+            "settled": float(np.isfinite(settled_at)),
+            "settle_time_s": settled_at,
+            "detrended_window_s": float(t[sw][-1] - t[sw][0]) if sw.any() else float("nan"),
             "probe_mean_error_pct": float((np.mean(probe[w]) / self.i["probe_hydrostatic"] - 1.0) * 100.0),
             "pressure_scatter_pct": float(np.mean(scatter[w])),
             "window_start_s": float(t[w][0]) if w.any() else float("nan"),
@@ -162,7 +178,6 @@ class StillWater:
             gx, gy = np.meshgrid(cx, cx, indexing="ij")
             bin_mask = (np.sqrt(gx**2 + gy**2) < (rc - 0.5) * l0).ravel()
         rho, g = cfg.fluid.rho, cfg.fluid.gravity
-        fluid = ptype == FLUID
         z = pos[:, -1]
         depth_top = nz * l0
         p0 = np.where(z < depth_top, rho * g * (depth_top - z), 0.0)
@@ -172,7 +187,7 @@ class StillWater:
         end = cfg.run.end_time
         span = pos.max(axis=0) - pos.min(axis=0)
         margin = cfg.run.bbox_margin * span
-        sampler = StillWaterSampler(info, rho, g, s.window_start * end)
+        sampler = StillWaterSampler(info, rho, g, s.window_start * end, s.settle_speed)
         return SceneSetup(pos=pos, vel=np.zeros_like(pos), ptype=ptype, p0=p0, l0=l0, u_ref=math.sqrt(g * h),
                           length=h, bbox_lo=pos.min(axis=0) - margin, bbox_hi=pos.max(axis=0) + margin,
                           end_time=end, sample_interval=cfg.run.sample_interval or 0.01 * math.sqrt(h / self.reference_height),

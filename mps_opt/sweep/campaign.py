@@ -1,6 +1,6 @@
 """Case studies (``kind = "cases"`` study files): named methods x a full-factorial product of config axes, per
 scene group, run through the same resumable store and executors as the (beta, gamma) sweeps, then summarised by
-a registered report (``mps_opt.sweep.campaign_reports``: rotating, speed_accuracy, stability).
+a registered report (``mps_opt.report.case_studies``: rotating, speed_accuracy, stability).
 
 File layout (schema 1)::
 
@@ -8,6 +8,7 @@ File layout (schema 1)::
     kind = "cases"
     [study]   name, description, report
     [methods.NAME]   "section.key" = value ...      (or from_summary = "PATH/summary.json": beta, gamma of its optimum)
+                     a group may also name a registered method (mps_opt.methods) without a table
     [[groups]] name, scene, methods = [...], [groups.set] fixed overrides, [groups.axes] "section.key" = [values]
     [report]  options of the report;  [executor] kind, workers
 """
@@ -26,9 +27,10 @@ from types import MappingProxyType
 from typing import Any
 
 from mps_opt.kernel.params import nearest
-from mps_opt.sweep.settings import ExecutorSettings
-from mps_opt.sweep.settings import parse_executor as _parse_executor
-from mps_opt.sweep.study import StudyError, _studies_dir
+from mps_opt.methods import METHODS
+from mps_opt.study.settings import ExecutorSettings
+from mps_opt.study.settings import parse_executor as _parse_executor
+from mps_opt.study.definition import StudyError, _studies_dir
 
 __all__ = ["Group", "Campaign", "is_campaign", "load_campaign", "parse_campaign", "expand_campaign",
            "run_campaign", "report_campaign"]
@@ -106,7 +108,7 @@ def parse_campaign(data: Mapping[str, Any], source: str = "<dict>", base: Path |
     for key in ("name", "report"):
         if not isinstance(study.get(key), str):
             raise StudyError(f"study.{key}: required (a string)")
-    from mps_opt.sweep.campaign_reports import REPORTS
+    from mps_opt.report.case_studies import REPORTS
 
     if study["report"] not in REPORTS:
         raise StudyError(f"study.report = {study['report']!r}: allowed one of {', '.join(sorted(REPORTS))}")
@@ -118,8 +120,15 @@ def parse_campaign(data: Mapping[str, Any], source: str = "<dict>", base: Path |
         where = f"groups[{i}]"
         _check(g, _GROUP, where)
         for m in g.get("methods", []):
-            if m not in methods:
-                raise StudyError(f"{where}.methods: {m!r} is not defined in [methods]")
+            if m in methods:
+                continue
+            if m in METHODS:  # a registered method (mps_opt.methods) needs no table of its own
+                methods[m] = MappingProxyType({"method.name": m})
+                continue
+            near = nearest(m, [*methods, *METHODS])
+            hint = f"; did you mean {near!r}?" if near else ""
+            raise StudyError(f"{where}.methods: {m!r} is neither defined in [methods] nor a registered method "
+                             f"({', '.join(METHODS)}){hint}")
         axes = {k: tuple(v if isinstance(v, list) else [v]) for k, v in (g.get("axes") or {}).items()}
         groups.append(Group(name=str(g.get("name", f"group{i}")), scene=str(g.get("scene")),
                             methods=tuple(g.get("methods") or ()), set=MappingProxyType(dict(g.get("set") or {})),
@@ -199,7 +208,7 @@ def load_campaign(ref: str | os.PathLike[str]) -> Campaign:
 
 
 def _warmup_scenes(pairs: tuple[tuple[str, tuple[int, ...]], ...]) -> None:
-    from mps_opt.sweep.pool import warmup_worker
+    from mps_opt.runs.pool import warmup_worker
 
     for scene, dims in pairs:
         warmup_worker(scene, dims)
@@ -209,7 +218,7 @@ def gather(designs, store, solver_version: str):
     """Results table: labels (text kept), status, metrics, flattened timings; numeric columns as floats."""
     import pandas as pd
 
-    from mps_opt.sweep.results import _flatten_dicts
+    from mps_opt.runs.results import _flatten_dicts
 
     df = _flatten_dicts(store.gather(designs, solver_version=solver_version))
     text = {"group", "scene", "method", "key", "status", "reason"}
@@ -244,10 +253,10 @@ def run_campaign(camp: Campaign, out: Path, kind: str, workers: int, scheduler: 
     """Run the missing cases into `out` (resumable), then write results.parquet/.csv and the report."""
     from mps_opt import SOLVER_VERSION
     from mps_opt.run import run_record
-    from mps_opt.sweep.driver import run_designs
-    from mps_opt.sweep.executors import make_executor
-    from mps_opt.sweep.pool import LazyExecutor
-    from mps_opt.sweep.store import RunStore
+    from mps_opt.runs.driver import run_designs
+    from mps_opt.runs.executors import make_executor
+    from mps_opt.runs.pool import LazyExecutor
+    from mps_opt.runs.store import RunStore
 
     t0 = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
@@ -266,9 +275,9 @@ def run_campaign(camp: Campaign, out: Path, kind: str, workers: int, scheduler: 
 
 def _report(camp, designs, store, out: Path, counts, t0) -> dict[str, Any]:
     from mps_opt import SOLVER_VERSION
-    from mps_opt.sweep.campaign_reports import REPORTS
+    from mps_opt.report.case_studies import REPORTS
 
-    from mps_opt.sweep.analysis import USABLE
+    from mps_opt.analysis.study_analysis import USABLE
     from mps_opt.sweep.pipeline import _usable_rows
 
     df = gather(designs, store, SOLVER_VERSION)
@@ -292,7 +301,7 @@ def _report(camp, designs, store, out: Path, counts, t0) -> dict[str, Any]:
 
 def report_campaign(run_dir: Path) -> dict[str, Any]:
     """Re-render a finished case study from its stored records (no simulation)."""
-    from mps_opt.sweep.store import RunStore
+    from mps_opt.runs.store import RunStore
 
     camp = load_campaign(run_dir / "config.toml")
     designs = expand_campaign(camp)

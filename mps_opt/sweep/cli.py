@@ -32,9 +32,9 @@ from typing import Any
 
 from mps_opt.config import ConfigError
 from mps_opt.config import parse_set as _config_parse_set
-from mps_opt.sweep.executors import EXECUTORS
-from mps_opt.sweep.store import DirBusyError, DirLock
-from mps_opt.sweep.study import StudyError, available_studies, load_study
+from mps_opt.runs.executors import EXECUTORS
+from mps_opt.runs.store import DirBusyError, DirLock
+from mps_opt.study.definition import StudyError, available_studies, load_study
 
 __all__ = ["main", "parse_set", "UsageError", "Terminated"]
 
@@ -108,7 +108,7 @@ def apply_filter(study, items: list[str]):
     import dataclasses
     from types import MappingProxyType
 
-    from mps_opt.sweep.study import parse_filter
+    from mps_opt.study.definition import parse_filter
 
     if not items:
         return study
@@ -176,7 +176,7 @@ def _lock(run_dir: Path, wait: bool) -> DirLock:
 
 def _sweep(argv: list[str]) -> int:
     from mps_opt.sweep.pipeline import SweepOptions, run_study
-    from mps_opt.sweep.study import expand
+    from mps_opt.study.definition import expand
 
     args = _sweep_parser().parse_args(argv)
     from mps_opt.sweep.campaign import is_campaign
@@ -285,7 +285,7 @@ def _report(argv: list[str]) -> int:
 def _predict(argv: list[str]) -> int:
     import json
 
-    from mps_opt.sweep.prediction import format_prediction, predict
+    from mps_opt.analysis.predict import format_prediction, predict
 
     args = _predict_parser().parse_args(argv)
     point: dict[str, str] = {}
@@ -304,7 +304,7 @@ def _predict(argv: list[str]) -> int:
 
 def _point_text(summary: dict[str, Any], o: dict[str, Any]) -> str:
     """'beta=0.910 gamma=0.370' for the study's inputs (names and precision from the summary)."""
-    from mps_opt.sweep.axes import format_value
+    from mps_opt.study.axes import format_value
 
     inputs = summary.get("inputs") or [{"name": n, "log": False, "domain": [0.0, 1.0]} for n in ("beta", "gamma")]
     return " ".join(f"{i['name']}={format_value(o[i['name']], i['log'], tuple(i['domain']))}" for i in inputs)

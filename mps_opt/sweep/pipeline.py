@@ -23,15 +23,15 @@ import tomli_w
 
 from mps_opt import SOLVER_VERSION
 from mps_opt.run import run_record
-from mps_opt.sweep.analysis import SURROGATES_NAME, USABLE, Analysis, analyse, save_surrogates
-from mps_opt.sweep.driver import run_designs
-from mps_opt.sweep.executors import SerialExecutor
-from mps_opt.sweep.figure_runs import FigureRun, load_figure_run, plan_figure_runs, run_figure_runs
-from mps_opt.sweep.pool import LOCAL_KINDS, study_executor
-from mps_opt.sweep.results import RESULTS_NAME, gather_results
-from mps_opt.sweep.store import RunStore
-from mps_opt.sweep.study import Study, StudyError, expand, load_study, study_to_dict
-from mps_opt.sweep.summary import build_summary, write_summary
+from mps_opt.analysis.study_analysis import SURROGATES_NAME, USABLE, Analysis, analyse, save_surrogates
+from mps_opt.runs.driver import run_designs
+from mps_opt.runs.executors import SerialExecutor
+from mps_opt.runs.figure_runs import FigureRun, load_figure_run, plan_figure_runs, run_figure_runs
+from mps_opt.runs.pool import LOCAL_KINDS, study_executor
+from mps_opt.runs.results import RESULTS_NAME, gather_results
+from mps_opt.runs.store import RunStore
+from mps_opt.study.definition import Study, StudyError, expand, load_study, study_to_dict
+from mps_opt.analysis.summary import build_summary, write_summary
 
 __all__ = ["SweepOptions", "CONFIG_NAME", "PARTIAL_RESULTS_NAME", "PARTIAL_SURROGATES_NAME", "run_study",
            "report_study", "check_report_dir"]

@@ -9,8 +9,8 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from mps_opt.select import parse_thresholds
-from mps_opt.sweep.study import resolution_label
+from mps_opt.analysis.select import parse_thresholds
+from mps_opt.study.definition import resolution_label
 
 __all__ = ["METRICS", "USABLE", "Resolution", "resolutions", "rows_of", "passes_filter"]
 

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from mps_opt.space import InputSpace
-from mps_opt.sweep.study_fields import StudyError, as_text, boolean, number, number_list, suggest, table
+from mps_opt.study.fields import StudyError, as_text, boolean, number, number_list, suggest, table
 
 __all__ = ["ALIASES", "MAX_INPUTS", "RESERVED", "Axis", "parse_axes", "input_space", "format_value",
            "round_value", "axis_to_dict"]

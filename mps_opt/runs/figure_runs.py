@@ -20,8 +20,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from mps_opt.sweep.store import run_key
-from mps_opt.sweep.study import Study, run_config
+from mps_opt.runs.store import run_key
+from mps_opt.study.definition import Study, run_config
 
 __all__ = ["FIGURE_DIR", "FigureRun", "plan_figure_runs", "run_figure_runs", "figure_run",
            "load_figure_run", "OPTIMUM_DECIMALS"]

@@ -12,8 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from mps_opt.sweep.analysis import Analysis
-from mps_opt.sweep.axes import axis_to_dict
+from mps_opt.analysis.study_analysis import Analysis
+from mps_opt.study.axes import axis_to_dict
 
 __all__ = ["SUMMARY_NAME", "build_summary", "write_summary", "read_summary", "jsonable"]
 
@@ -39,7 +39,7 @@ def jsonable(obj: Any) -> Any:
 
 def _source_name(study: Any) -> str | None:
     """The source term the study's runs use (from its fixed overrides and the scene's default)."""
-    from mps_opt.sweep.study import run_config
+    from mps_opt.study.definition import run_config
 
     if not study.points:
         return None

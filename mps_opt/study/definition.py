@@ -4,10 +4,10 @@ override and expand to designs.
 
 A study is found by name among the shipped ``mps_opt.studies`` (the repo's ``studies/`` folder) or by
 path. Unknown keys are refused with the nearest valid key suggested; the axes are checked against the
-scene's config (mps_opt.sweep.axes), the design laid out by its registry entry (mps_opt.sweep.designs), and
+scene's config (mps_opt.study.axes), the design laid out by its registry entry (mps_opt.study.designs), and
 every design point is resolved through ``mps_opt.config.resolve``, so a bad key, range or fixed override
 fails before any compute. The analysis tables ([surrogate], [filter], [select], ...) are parsed by
-mps_opt.sweep.settings.
+mps_opt.study.settings.
 """
 
 from __future__ import annotations
@@ -23,13 +23,13 @@ from types import MappingProxyType
 from typing import Any
 
 from mps_opt.space import InputSpace
-from mps_opt.sweep.axes import ALIASES, Axis, input_space, parse_axes
-from mps_opt.sweep.designs import DESIGNS, MAX_DESIGN_SIZE
-from mps_opt.sweep.settings import (
+from mps_opt.study.axes import ALIASES, Axis, input_space, parse_axes
+from mps_opt.study.designs import DESIGNS, MAX_DESIGN_SIZE
+from mps_opt.study.settings import (
     DEFAULT_OBJECTIVES, DEFAULT_PARETO, POLICIES, SENSES, ExecutorSettings, ObjectiveSettings, ReportSettings,
     SelectSettings, SurrogateSettings, parse_executor, parse_filter, parse_report, parse_select, parse_surrogate,
 )
-from mps_opt.sweep.study_fields import (
+from mps_opt.study.fields import (
     StudyError, as_text, check_keys, flatten, integer, number_list, string, suggest, table,
 )
 
@@ -45,7 +45,7 @@ SCHEMA = 1
 
 _TOP = ("schema", "study", "surrogate", "filter", "select", "executor", "report")
 _STUDY = ("name", "description", "scene", "design", "design_size", "seed", "levels", "ranges", "log", "domain",
-          "points", "inputs", "dh", "dim", "set")
+          "points", "inputs", "dh", "dim", "set", "method")
 _DESIGN_TABLES = {"levels": "levels", "ranges": "ranges", "points": "points"}
 _parse_executor = parse_executor  # campaign.py's name for it
 
@@ -199,6 +199,10 @@ def parse_study(data: Mapping[str, Any], source: str = "<dict>") -> Study:
                     tuple(DESIGNS))
     _check_design_keys(study, design)
     fixed = flatten(table(study, "set", "study"))
+    if "method" in study:  # a named method (mps_opt.methods): its values sit under [study.set] and the axes
+        if "method.name" in fixed:
+            raise StudyError("study.method and study.set 'method.name' both given; set it in one place")
+        fixed = {"method.name": string(study["method"], "study.method"), **fixed}
     _check_fixed(scene, fixed, name)
     axes = parse_axes(study, DESIGNS[design].takes, scene, fixed, needs_range=DESIGNS[design].fits)
     _check_set_keys(fixed, "study.set", axes)

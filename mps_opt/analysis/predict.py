@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from mps_opt.sweep.study_fields import StudyError, suggest
+from mps_opt.study.fields import StudyError, suggest
 
 __all__ = ["predict", "check_point", "format_prediction"]
 
@@ -59,7 +59,7 @@ def check_point(inputs: list[Mapping[str, Any]], params: Mapping[str, Any]) -> d
 
 
 def _payload(run_dir: Path) -> dict[str, Any]:
-    from mps_opt.sweep.analysis import SURROGATES_NAME, load_surrogates
+    from mps_opt.analysis.study_analysis import SURROGATES_NAME, load_surrogates
 
     path = run_dir / SURROGATES_NAME
     if not path.is_file():
@@ -79,7 +79,7 @@ def predict(run_dir: str | Path, *, policy: str | None = None, **params: float) 
     "resolutions": {label: {"objectives": {name: {"mean", "std"}}, "p_feasible", "p_stable"}},
     "p_feasible_min"} (objective units; for log surfaces the mean is the log-normal median, as in the report). ``policy`` defaults to the study's primary diverged-run policy.
     """
-    from mps_opt.sweep.analysis import p_at_point
+    from mps_opt.analysis.study_analysis import p_at_point
 
     run_dir = Path(run_dir)
     payload = _payload(run_dir)
@@ -107,7 +107,7 @@ def predict(run_dir: str | Path, *, policy: str | None = None, **params: float) 
 
 def format_prediction(result: Mapping[str, Any]) -> str:
     """The prediction as text: one line per resolution and objective (mean +- std), then P(feasible)."""
-    from mps_opt.sweep.axes import format_value
+    from mps_opt.study.axes import format_value
 
     fmt = {i["name"]: (i["log"], tuple(i["domain"])) for i in result.get("inputs") or []}
     point = ", ".join(f"{n} = {format_value(v, *fmt[n]) if n in fmt else f'{v:g}'}"

@@ -25,8 +25,8 @@ from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
 from datetime import datetime, timezone
 from typing import Any, TextIO, Union
 
-from mps_opt.sweep.executors import WorkerDiedError
-from mps_opt.sweep.store import STATUSES, RunStore, canonical_json, run_key
+from mps_opt.runs.executors import WorkerDiedError
+from mps_opt.runs.store import STATUSES, RunStore, canonical_json, run_key
 
 __all__ = ["run_designs", "execute_run", "STATUSES"]
 

@@ -21,7 +21,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from mps_opt.sweep.axes import Axis
+from mps_opt.study.axes import Axis
 
 __all__ = ["Design", "DESIGNS", "SAMPLE_DIGITS", "MAX_DESIGN_SIZE"]
 

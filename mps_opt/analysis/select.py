@@ -9,9 +9,7 @@ A grid is a tuple of d equal-shaped arrays, one per input (as np.meshgrid return
 
 from __future__ import annotations
 
-import re
 from collections.abc import Hashable, Mapping, Sequence
-from dataclasses import dataclass
 from typing import Any, Literal, Protocol
 
 import numpy as np
@@ -21,16 +19,14 @@ from scipy.ndimage import distance_transform_edt
 from scipy.stats import norm
 
 from mps_opt.space import default_names
+from mps_opt.study.criteria import OPTIMUM_RULES, Threshold, parse_thresholds
 
-Op = Literal["<", ">"]
 Grid = tuple[NDArray[np.float64], ...]
 """One array per input, all of the grid's shape (e.g. np.meshgrid(betas, gammas))."""
 
-_THRESHOLD_RE = re.compile(r"^\s*(?P<op>[<>=!]+)\s*(?P<value>\S+)\s*$")
-
 
 class SurfaceLike(Protocol):
-    """What selection needs from a surface (mps_opt.surrogate.Surface satisfies it)."""
+    """What selection needs from a surface (mps_opt.analysis.surrogate.Surface satisfies it)."""
 
     def predict(self, Xq: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
 
@@ -43,53 +39,6 @@ class StabilityLike(Protocol):
     """Anything giving P(stable) at query points, e.g. surrogate.divergence_classifier(...)."""
 
     def predict_proba_stable(self, Xq: ArrayLike) -> NDArray[np.float64]: ...
-
-
-@dataclass(frozen=True)
-class Threshold:
-    """One acceptance criterion `objective op value`, value in objective units."""
-
-    objective: str
-    op: Op
-    value: float
-
-    def __post_init__(self) -> None:
-        if self.op not in ("<", ">"):
-            raise ValueError(f"{self.objective}: threshold op must be '<' or '>', got {self.op!r}")
-        if not np.isfinite(self.value):
-            raise ValueError(f"{self.objective}: threshold value must be finite: {self.value!r}")
-
-    def satisfied(self, y: ArrayLike) -> NDArray[np.bool_]:
-        """Elementwise test of the criterion (NaN is never satisfied)."""
-        y = np.asarray(y, dtype=float)
-        return y < self.value if self.op == "<" else y > self.value
-
-
-def parse_thresholds(mapping: Mapping[str, str | tuple[str, float]]) -> tuple[Threshold, ...]:
-    """Parse {"max_velocity": "< 0.5", ...} (or ("<", 0.5) tuples) into Thresholds."""
-    return tuple(_parse_one(key, spec) for key, spec in mapping.items())
-
-
-def _parse_one(key: str, spec: str | tuple[str, float]) -> Threshold:
-    """Parse one threshold entry; ValueError names the key on a bad op or value."""
-    if isinstance(spec, str):
-        match = _THRESHOLD_RE.match(spec)
-        if match is None:
-            raise ValueError(f"threshold {key!r}: expected '< value' or '> value', got {spec!r}")
-        op, raw = match.group("op"), match.group("value")
-    elif isinstance(spec, Sequence) and len(spec) == 2:
-        op, raw = spec
-    else:
-        raise ValueError(f"threshold {key!r}: expected '< value' or '> value', got {spec!r}")
-    if op not in ("<", ">"):
-        raise ValueError(f"threshold {key!r}: op must be '<' or '>', got {op!r}")
-    try:
-        value = float(raw)
-    except (TypeError, ValueError):
-        raise ValueError(f"threshold {key!r}: value {raw!r} is not a number") from None
-    if not np.isfinite(value):
-        raise ValueError(f"threshold {key!r}: value {raw!r} is not finite")
-    return Threshold(key, op, value)
 
 
 def _as_thresholds(thresholds: Mapping[str, Any] | Sequence[Threshold]) -> tuple[Threshold, ...]:
@@ -231,7 +180,6 @@ RULE_BEST_SCORE = (
     "lowest mean score over resolutions among the points feasible at every resolution "
     "(ties: most interior, then nearest the centroid)"
 )
-OPTIMUM_RULES = ("interior", "best_score")
 RULE_FALLBACK = (
     "intersection empty: point of highest min-over-resolutions P(feasible); "
     "ties -> nearest to the centroid of the tied nodes"

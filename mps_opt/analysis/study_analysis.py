@@ -27,17 +27,17 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from mps_opt.select import (
+from mps_opt.analysis.select import (
     Grid, StabilityLike, SurfaceLike, area_fraction, choose_optimum, feasible_mask, grid_points, intersect,
     p_feasible, parse_thresholds,
 )
 from mps_opt.space import default_names
-from mps_opt.surrogate import Surface, SurfaceSpec, divergence_classifier, fit_surface
-from mps_opt.sweep.analysis_tables import diagnostics, pareto_runs, standard_records
-from mps_opt.sweep.axes import DOMAIN_WARN_FRACTION
-from mps_opt.sweep.results_rows import METRICS, USABLE, Resolution, passes_filter, resolutions, rows_of
-from mps_opt.sweep.study import POLICIES, ObjectiveSettings, Study
-from mps_opt.sweep.surrogates_file import SURROGATES_NAME, load_surrogates, save_surrogates
+from mps_opt.analysis.surrogate import Surface, SurfaceSpec, divergence_classifier, fit_surface
+from mps_opt.analysis.tables import diagnostics, pareto_runs, standard_records
+from mps_opt.study.axes import DOMAIN_WARN_FRACTION
+from mps_opt.analysis.rows import METRICS, USABLE, Resolution, passes_filter, resolutions, rows_of
+from mps_opt.study.definition import POLICIES, ObjectiveSettings, Study
+from mps_opt.analysis.surrogates_file import SURROGATES_NAME, load_surrogates, save_surrogates
 
 __all__ = [  # METRICS ... passes_filter, SURROGATES_NAME ... load_surrogates: re-exported (their modules below)
     "METRICS", "USABLE", "Resolution", "PolicyResult", "Analysis", "resolutions", "rows_of", "make_grid",

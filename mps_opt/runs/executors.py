@@ -28,10 +28,10 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Optional, TypeVar
 
-from mps_opt.sweep.healing_pool import (  # re-exported: the process executor's pool and its limits
+from mps_opt.runs.healing_pool import (  # re-exported: the process executor's pool and its limits
     ORPHAN_POLL_S, UNBLAMED_BREAKAGES, WORKER_RETRIES, HealingProcessPool, WorkerDiedError, exit_with_parent,
 )
-from mps_opt.sweep.worker_env import SINGLE_THREAD_ENV, Warmup, init_worker
+from mps_opt.runs.worker_env import SINGLE_THREAD_ENV, Warmup, init_worker
 
 __all__ = [
     "EXECUTORS",

@@ -4,7 +4,7 @@ A ``ProcessPoolExecutor`` whose worker dies (segfault, OOM killer, kill -9) is b
 starts a new one and resubmits the affected calls (``WORKER_RETRIES`` per call, charged only to the calls
 that ran in the dead workers), and fails a call that keeps killing its worker with ``WorkerDiedError``.
 Its workers also end themselves when the sweep process is gone (``exit_with_parent``), so a killed sweep
-(SIGKILL included) leaves no orphaned workers. Used by the ``process`` executor (mps_opt.sweep.executors).
+(SIGKILL included) leaves no orphaned workers. Used by the ``process`` executor (mps_opt.runs.executors).
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from typing import Any, TypeVar
 
-from mps_opt.sweep.worker_env import Warmup, init_worker
+from mps_opt.runs.worker_env import Warmup, init_worker
 
 __all__ = ["HealingProcessPool", "WorkerDiedError", "WORKER_RETRIES", "UNBLAMED_BREAKAGES", "ORPHAN_POLL_S",
            "exit_with_parent", "abort_pool"]

@@ -8,8 +8,8 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any
 
-from mps_opt.select import OPTIMUM_RULES, parse_thresholds
-from mps_opt.sweep.study_fields import (
+from mps_opt.study.criteria import OPTIMUM_RULES, parse_thresholds
+from mps_opt.study.fields import (
     StudyError, boolean, check_keys, integer, number, string, suggest, table,
 )
 
@@ -27,6 +27,8 @@ _OBJECTIVE = ("log", "clip", "diverged_value")
 _SELECT = ("score", "rule", "grid", "pareto")
 _EXECUTOR = ("kind", "workers", "scheduler")
 _REPORT = ("figure_runs",)
+#: The [executor] kinds; mps_opt.runs.executors.EXECUTORS holds one factory per kind (a test checks both agree).
+EXECUTOR_KINDS = ("serial", "process", "dask-local", "dask")
 
 DEFAULT_GRID: Mapping[int, int] = MappingProxyType({1: 201, 2: 101, 3: 31, 4: 15})
 """Evaluation-grid points per input when [select] grid is not given, by number of inputs."""
@@ -84,7 +86,7 @@ class SelectSettings:
 
 @dataclass(frozen=True)
 class ExecutorSettings:
-    """[executor]: kind (see mps_opt.sweep.executors.EXECUTORS), workers (None = os.cpu_count())."""
+    """[executor]: kind (see mps_opt.runs.executors.EXECUTORS), workers (None = os.cpu_count())."""
 
     kind: str = "process"
     workers: int | None = None
@@ -167,15 +169,13 @@ def parse_select(raw: Mapping[str, Any], objectives: Mapping[str, Any], n_inputs
 
 def parse_executor(raw: Mapping[str, Any]) -> ExecutorSettings:
     """[executor]: kind, workers ("auto" = os.cpu_count()), scheduler."""
-    from mps_opt.sweep.executors import EXECUTORS
-
     check_keys(raw, _EXECUTOR, "executor")
     workers = raw.get("workers", "auto")
     if workers != "auto":
         workers = integer(workers, "executor.workers", 1)
     scheduler = raw.get("scheduler")
     return ExecutorSettings(
-        kind=string(raw.get("kind", "process"), "executor.kind", tuple(EXECUTORS)),
+        kind=string(raw.get("kind", "process"), "executor.kind", EXECUTOR_KINDS),
         workers=None if workers == "auto" else workers,
         scheduler=None if scheduler is None else string(scheduler, "executor.scheduler"))
 

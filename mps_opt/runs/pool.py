@@ -9,7 +9,7 @@ from concurrent.futures import Executor, Future
 from contextlib import AbstractContextManager, ExitStack
 from typing import Any, TypeVar
 
-from mps_opt.sweep.executors import make_executor
+from mps_opt.runs.executors import make_executor
 
 __all__ = ["warmup_worker", "LazyExecutor", "study_executor", "LOCAL_KINDS"]
 

@@ -290,4 +290,5 @@ def stability_report(df: pd.DataFrame, camp, recs: dict, out: Path) -> dict[str,
     return summary
 
 
-from mps_opt.sweep import shape_report  # noqa: E402,F401  (registers the still_water_shapes report)
+from mps_opt.report import still_water_shapes  # noqa: E402,F401  (registers the still_water_shapes report)
+from mps_opt.report import method_comparison  # noqa: E402,F401  (registers the method_comparison report)

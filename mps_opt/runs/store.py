@@ -23,9 +23,6 @@ truncated one (moved aside and recomputed).
 
 from __future__ import annotations
 
-import errno
-import fcntl
-import hashlib
 import json
 import logging
 import os
@@ -43,82 +40,18 @@ PathLike = Union[str, "os.PathLike[str]"]
 __all__ = ["canonical_json", "run_key", "RunStore", "CorruptRecordError", "GATHER_ONLY_STATUSES",
            "STATUSES", "check_record", "DirLock", "DirBusyError", "LOCK_NAME"]
 
+from mps_opt.runs.dir_lock import LOCK_NAME, DirBusyError, DirLock
+from mps_opt.runs.records import STATUSES, CorruptRecordError, canonical_json, check_record, run_key
+
 log = logging.getLogger(__name__)
 
-KEY_LENGTH = 16
 _KEY_RE = re.compile(r"[A-Za-z0-9_-]+")
 _TEMP_MARK = ".tmp-"
-#: Status values a stored run record may carry.
-STATUSES = ("ok", "diverged", "failed")
-#: Name of the lock file of a run directory (see ``DirLock``).
-LOCK_NAME = ".lock"
 #: Status values that ``gather`` puts in rows without a usable record (never written to records).
 GATHER_ONLY_STATUSES = ("missing", "corrupt")
 #: Fixed leading columns of ``gather`` (after the design labels).
 _BASE_COLUMNS = ("key", "status", "reason")
 _TIMING_PREFIX = "timings."
-
-
-class CorruptRecordError(ValueError):
-    """A record file exists but is not a usable record (truncated JSON, bad status, wrong run...)."""
-
-
-class DirBusyError(RuntimeError):
-    """Another process holds the lock of a run directory; ``pid`` is its pid (None if unknown)."""
-
-    def __init__(self, root: Path, pid: int | None) -> None:
-        self.root, self.pid = root, pid
-        super().__init__(f"{root} is in use by another sweep (pid {pid if pid else '?'})")
-
-
-# --------------------------------------------------------------------------- keys
-
-
-def _canonical(obj: Any, path: str = "$") -> Any:
-    """Return ``obj`` as plain JSON types, rejecting anything whose encoding would be ambiguous."""
-    if obj is None or isinstance(obj, (bool, str)):
-        return obj
-    if isinstance(obj, int):
-        return int(obj)
-    if isinstance(obj, float):
-        return float(obj)  # json encodes floats with float.__repr__: 0.1 != 0.1000000001
-    if isinstance(obj, Mapping):
-        out = {}
-        for k, v in obj.items():
-            if not isinstance(k, str):
-                # json.dumps would silently turn 1 into "1" and make {1: x} collide with {"1": x}
-                raise TypeError(f"run_config key {k!r} at {path} is not a str")
-            out[k] = _canonical(v, f"{path}.{k}")
-        return out
-    if isinstance(obj, (list, tuple)):
-        return [_canonical(v, f"{path}[{i}]") for i, v in enumerate(obj)]
-    tolist = getattr(obj, "tolist", None)  # numpy scalars/arrays (np.int64 is not an int subclass)
-    if callable(tolist):
-        return _canonical(tolist(), path)
-    raise TypeError(
-        f"run_config value at {path} of type {type(obj).__name__} is not JSON-serialisable"
-    )
-
-
-def canonical_json(obj: Any) -> str:
-    """Canonical JSON text of ``obj``: sorted keys, no whitespace, floats by ``repr``.
-
-    ints and floats stay distinct (``1`` and ``1.0`` give different text), tuples encode as lists,
-    numpy scalars as their Python value.
-    """
-    return json.dumps(_canonical(obj), sort_keys=True, separators=(",", ":"), ensure_ascii=True)
-
-
-def run_key(run_config: Mapping[str, Any], solver_version: str) -> str:
-    """Content address of one run: first 16 hex chars of sha256(canonical JSON of config + version).
-
-    Stable across processes and machines (no use of ``hash()``); any change of a config value or of
-    ``solver_version`` gives a new key, so results of an older solver are never reused silently.
-    """
-    if not isinstance(solver_version, str) or not solver_version:
-        raise ValueError("solver_version must be a non-empty str")
-    text = canonical_json({"run_config": run_config, "solver_version": solver_version})
-    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:KEY_LENGTH]
 
 
 # --------------------------------------------------------------------------- file helpers
@@ -174,49 +107,6 @@ def _hidden_temp(directory: Path, final_name: str) -> tuple[int, Path]:
 
 def _is_temp(name: str) -> bool:
     return name.startswith(".") and _TEMP_MARK in name
-
-
-# --------------------------------------------------------------------------- record checks
-
-
-def check_record(record: Any, key: str) -> None:
-    """Raise CorruptRecordError unless ``record`` is a usable record of the run ``key``.
-
-    Checked: a JSON object whose ``status`` is one of ``STATUSES``; ``metrics``, when present, a dict
-    (a non-empty one for ``ok``: an ``ok`` run without metrics is useless to the analysis); and,
-    where the record carries the driver's ``sweep`` block, its ``sweep.key`` equals ``key`` and its
-    ``sweep.run_config`` hashed with ``sweep.solver_version`` gives ``key`` (a record copied from
-    another design point, or edited, fails here). Records without a ``sweep`` block (hand-written
-    ones) are checked for status and metrics only.
-    """
-    if not isinstance(record, dict):
-        raise CorruptRecordError(f"top level is {type(record).__name__}, not an object")
-    status = record.get("status")
-    if not isinstance(status, str):
-        raise CorruptRecordError("no 'status' field")
-    if status not in STATUSES:
-        raise CorruptRecordError(f"status {status!r} is not one of {', '.join(STATUSES)}")
-    metrics = record.get("metrics")
-    if metrics is not None and not isinstance(metrics, dict):
-        raise CorruptRecordError(f"'metrics' is {type(metrics).__name__}, not an object")
-    if status == "ok" and not metrics:
-        raise CorruptRecordError("status 'ok' but no metrics")
-    sweep = record.get("sweep")
-    if sweep is None:
-        return
-    if not isinstance(sweep, dict):
-        raise CorruptRecordError(f"'sweep' is {type(sweep).__name__}, not an object")
-    if "key" in sweep and sweep["key"] != key:
-        raise CorruptRecordError(f"record of run {sweep['key']!r} stored under key {key!r}")
-    if "run_config" in sweep:
-        version = sweep.get("solver_version")
-        try:
-            actual = run_key(sweep["run_config"], version)
-        except (TypeError, ValueError) as exc:
-            raise CorruptRecordError(f"sweep.run_config / solver_version unusable: {exc}") from None
-        if actual != key:
-            raise CorruptRecordError(f"sweep.run_config (solver {version!r}) hashes to {actual}, "
-                                     f"not to the file's key {key}")
 
 
 # --------------------------------------------------------------------------- store
@@ -410,64 +300,3 @@ class RunStore:
             raise
         _fsync_dir(self.root)
         return final
-
-
-# --------------------------------------------------------------------------- directory lock
-
-
-def _lock_holder(fd: int) -> int | None:
-    """The pid the holder wrote into the lock file (None while it has not yet, or if unreadable)."""
-    try:
-        text = os.pread(fd, 32, 0).decode("ascii", "replace").strip()
-    except OSError:
-        return None
-    return int(text) if text.isdigit() else None
-
-
-class DirLock:
-    """Exclusive lock of a run directory: ``flock`` on ``<root>/.lock`` until ``release`` / exit.
-
-    One process at a time may sweep or report a directory. ``acquire`` raises DirBusyError with the
-    holder's pid (each holder writes its pid into the file) or, with ``wait=True``, blocks until the
-    holder is done (``on_wait(pid)`` is called once before blocking). The kernel drops a flock when
-    the holding process dies, even by SIGKILL, so a killed sweep never leaves the directory locked;
-    the file itself stays (deleting it would race a process waiting on it). ``root`` must exist.
-    """
-
-    def __init__(self, root: PathLike) -> None:
-        self.root = Path(root)
-        self.path = self.root / LOCK_NAME
-        self._fd: int | None = None
-
-    def acquire(self, wait: bool = False, on_wait: Any = None) -> DirLock:
-        fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o666)
-        try:
-            try:
-                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except OSError as exc:
-                if exc.errno not in (errno.EAGAIN, errno.EACCES):
-                    raise
-                if not wait:
-                    raise DirBusyError(self.root, _lock_holder(fd)) from None
-                if on_wait is not None:
-                    on_wait(_lock_holder(fd))
-                fcntl.flock(fd, fcntl.LOCK_EX)
-            os.ftruncate(fd, 0)
-            os.pwrite(fd, f"{os.getpid()}\n".encode("ascii"), 0)
-        except BaseException:
-            os.close(fd)
-            raise
-        self._fd = fd
-        return self
-
-    def release(self) -> None:
-        """Drop the lock (closing the file releases the flock)."""
-        if self._fd is not None:
-            fd, self._fd = self._fd, None
-            os.close(fd)
-
-    def __enter__(self) -> DirLock:
-        return self if self._fd is not None else self.acquire()
-
-    def __exit__(self, *exc: Any) -> None:
-        self.release()

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from mps_opt.sweep.store import RunStore
+from mps_opt.runs.store import RunStore
 
 __all__ = ["RESULTS_NAME", "gather_results", "read_results", "add_wall_time"]
 

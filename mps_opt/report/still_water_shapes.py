@@ -13,7 +13,7 @@ import pandas as pd
 from matplotlib.ticker import FixedLocator, FormatStrFormatter, NullLocator
 
 from mps_opt.report.style import new_figure, save
-from mps_opt.sweep.campaign_reports import _md_table, register_report
+from mps_opt.report.case_studies import _md_table, register_report
 
 DEFAULT_GOALS = {"max_velocity": 0.05, "gradient_error_pct": 0.3, "compression_deviation": 0.01}
 """Quiet still water (the robustness issue's goals): |u|max / sqrt(g h), %, |ratio - 1|."""

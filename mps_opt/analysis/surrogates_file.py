@@ -7,7 +7,7 @@ import pickle
 from pathlib import Path
 from typing import Any
 
-from mps_opt.sweep.axes import axis_to_dict
+from mps_opt.study.axes import axis_to_dict
 
 __all__ = ["SURROGATES_NAME", "save_surrogates", "load_surrogates"]
 

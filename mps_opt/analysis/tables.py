@@ -9,9 +9,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from mps_opt.select import pareto_front
-from mps_opt.sweep.results_rows import METRICS, Resolution, rows_of
-from mps_opt.sweep.study import Study
+from mps_opt.analysis.select import pareto_front
+from mps_opt.analysis.rows import METRICS, Resolution, rows_of
+from mps_opt.study.definition import Study
 
 __all__ = ["diagnostics", "standard_records", "pareto_runs"]
 

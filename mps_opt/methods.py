@@ -1,0 +1,108 @@
+"""Named methods: a PPE source term, its parameters and the kernel switches that belong to it, in a registry.
+
+A comparison "method A against method B" is only meaningful when each side states every switch it depends on.
+The one that matters most is ``kernel.consistent_ppe`` (the PPE Laplacian scaled by the lattice projection gain
+g0, docs/kernel.md): for a density source it is exactly a fixed relaxation 1/g0 of the source (g0 = 1.4175 in
+2D, 1.0731 in 3D at re = 2.1 l0), so it changes what "standard MPS" and Kondo-Koshizuka's (beta, gamma) mean
+(the coefficient on n* is no longer 1). Every method here therefore sets it explicitly.
+
+Chosen by ``python -m mps_opt.run SCENE --method NAME``, ``--set method.name=NAME`` or ``method = "NAME"`` in a
+study; the method's values sit between the scene's defaults and explicit ``--set`` keys (which still win), and
+the resolved config and the record carry ``method.name``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Any
+
+__all__ = ["Method", "METHODS", "register_method", "method_overrides"]
+
+
+@dataclass(frozen=True)
+class Method:
+    """One named method: ``source`` (SOURCE_TERMS name) and ``values`` (``--set`` keys: source.*, kernel.*)."""
+
+    name: str
+    source: str
+    values: Mapping[str, Any]
+    doc: str
+    reference: str
+    role: str = "baseline"
+    """baseline (what public codes or papers ship), project (this project's default), tuned (an optimum)."""
+    notes: tuple[str, ...] = field(default_factory=tuple)
+
+    def __post_init__(self) -> None:
+        bad = [k for k in self.values if not (k.startswith("source.") or k.startswith("kernel."))]
+        if bad:
+            raise ValueError(f"method {self.name}: only source.* and kernel.* keys belong to a method, got {bad}")
+        if "kernel.consistent_ppe" not in self.values:
+            raise ValueError(f"method {self.name}: must state kernel.consistent_ppe (it changes the method)")
+
+
+_METHODS: dict[str, Method] = {}
+METHODS: Mapping[str, Method] = MappingProxyType(_METHODS)
+"""Registry name -> Method (read-only; add one with ``register_method``)."""
+
+
+def register_method(method: Method) -> Method:
+    if method.name in _METHODS:
+        raise ValueError(f"method {method.name!r} registered twice")
+    _METHODS[method.name] = method
+    return method
+
+
+def method_overrides(name: str) -> dict[str, Any]:
+    """The ``--set`` overrides of method ``name`` (source.name included); KeyError if unknown."""
+    m = METHODS[name]
+    return {"source.name": m.source, **m.values}
+
+
+_TEXTBOOK = ("Koshizuka, Shibata, Kondo & Matsunaga, Moving Particle Semi-implicit Method, Academic Press 2018 "
+             "(ISBN 9780128127797), sample code mps.c: RELAXATION_COEFFICIENT_FOR_PRESSURE 0.2, COMPRESSIBILITY "
+             "0.45E-9, radii 2.1/2.1/3.1 l0, surface threshold 0.97; MPS-Basic (github.com/MPS-Basic/MPS-Basic) "
+             "input/hydrostatic/settings.yml: relaxationCoefficientForPressure 0.2, compressibility 0.45e-09 "
+             "(it takes the number density at 3.1 l0, not 2.1)")
+
+register_method(Method(
+    "standard_textbook", "standard",
+    {"source.relaxation": 1.0, "source.compressibility": 0.0, "kernel.consistent_ppe": False},
+    "Standard MPS as first published: source (n* - n0)/n0 / dt^2, no relaxation, no compressibility, no gain. "
+    "Linearly unstable in 2D from a perfect lattice (g0 > 4/3, docs/kernel.md): expect `diverged`.",
+    "Koshizuka & Oka (1996), Nucl. Sci. Eng. 123:421"))
+register_method(Method(
+    "standard_public", "standard",
+    {"source.relaxation": 0.2, "source.compressibility": 0.45e-9, "kernel.consistent_ppe": False},
+    "Standard MPS as the public codes ship it: relaxation 0.2 on the source, artificial compressibility "
+    "0.45e-9 1/Pa on the diagonal, no projection gain.",
+    _TEXTBOOK))
+register_method(Method(
+    "standard_consistent", "standard",
+    {"source.relaxation": 1.0, "source.compressibility": 0.0, "kernel.consistent_ppe": True},
+    "This project's former default 'standard MPS': relaxation 1 with the projection gain, which equals "
+    "relaxation 1/g0 without it (0.7055 in 2D, 0.932 in 3D).",
+    "Koshizuka & Oka (1996); gain: docs/kernel.md", role="project"))
+register_method(Method(
+    "kk_report", "kondo_koshizuka",
+    {"source.beta": 0.64, "source.gamma": 0.15, "kernel.consistent_ppe": True},
+    "Kondo-Koshizuka source at the source report's optimum (beta 0.64, gamma 0.15), with the projection gain "
+    "as every study of this project has run it.",
+    "Kondo & Koshizuka (2011), IJNMF 65:638; the source report (seed section 3)", role="project"))
+register_method(Method(
+    "kk_report_nogain", "kondo_koshizuka",
+    {"source.beta": 0.64, "source.gamma": 0.15, "kernel.consistent_ppe": False},
+    "Kondo-Koshizuka source at the report's (0.64, 0.15) as the formula reads (no projection gain).",
+    "Kondo & Koshizuka (2011), IJNMF 65:638; the source report (seed section 3)"))
+register_method(Method(
+    "tanaka_masunaga", "tanaka_masunaga",
+    {"source.gamma": 0.05, "kernel.consistent_ppe": False},
+    "Tanaka-Masunaga mixed source at the published gamma 0.05. Divergence-driven, so no projection gain (the "
+    "rule of kernel/source_terms.py; before mps-kernel-4 it wrongly got the gain).",
+    "Tanaka & Masunaga (2010), J. Comput. Phys. 229:4279"))
+register_method(Method(
+    "khayyer_gotoh_ecs", "khayyer_gotoh_ecs",
+    {"source.gamma": 0.0, "kernel.consistent_ppe": False},
+    "Higher-order source with the error-compensating terms, as published (gamma 0). Divergence-based: no gain.",
+    "Khayyer & Gotoh (2011), J. Comput. Phys. 230:3093"))
