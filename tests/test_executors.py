@@ -164,6 +164,9 @@ def test_progress_lines_when_ci(tmp_path, monkeypatch):
         assert lines[0].startswith("[1/3] ok=1 diverged=0 failed=0 eta ")
         assert lines[1].startswith("[2/3] ok=1 diverged=0 failed=1 eta ")
         assert lines[2].startswith("[3/3] ok=2 diverged=0 failed=1 eta 0s")
+        for line, design in zip(lines, DESIGNS[:3]):  # each line names its run by the design's labels
+            assert f"beta={design['labels']['beta']:g} " in line and f"gamma={design['labels']['gamma']:g} " in line
+        assert "failed: " in lines[1]  # and says why a run did not finish ok
 
         monkeypatch.delenv("CI")
         bar = io.StringIO()

@@ -92,3 +92,69 @@ def test_summary_and_report_render(analysis, tmp_path):
     assert "fig5_pressure_profile.png" not in names  # no figure re-runs given
     md = (tmp_path / "report" / "index.md").read_text()
     assert "**Optimum (beta, gamma)" in md and "Figure re-runs are not available" in md
+
+
+def _best_score_study():
+    data = tomllib.loads(files("mps_opt.studies").joinpath("smoke.toml").read_text())
+    data["study"]["levels"] = {"beta": LEVELS, "gamma": LEVELS}
+    data["select"]["rule"] = "best_score"
+    data["select"]["grid"] = 41
+    return parse_study(data, "synthetic")
+
+
+def test_a_loose_filter_is_reported_as_not_binding():
+    """Every threshold met everywhere: nothing is active and the surface is fully feasible."""
+    a = analyse(_table(), _best_score_study(), thresholds={"max_velocity": "< 100", "compression_ratio": "> 0.1"})
+    b = a.binding
+    assert b["active"] == []
+    for r in b["resolutions"].values():
+        assert r["surface_feasible"] == 1.0
+        assert r["runs_feasible"] == pytest.approx(23 / 25)  # the two diverged runs fail
+
+
+def _smooth_table() -> pd.DataFrame:
+    """No divergence, smooth objectives: the score pressure_std = 0.5 + beta + gamma / 2 is best at the corner
+    (0.1, 0.1); gradient_error = 0.1 + 0.6 (beta - 0.6)^2 + 0.4 (gamma - 0.4)^2 is 0.286 there."""
+    rows = []
+    for dh in (0.125, 0.1):
+        for b in LEVELS:
+            for g in LEVELS:
+                rows.append({"beta": b, "gamma": g, "dh": dh, "dim": 2, "key": f"{dh}-{b}-{g}", "status": "ok",
+                             "reason": "", "max_velocity": 0.1 + 0.01 * b, "compression_ratio": 0.99,
+                             "gradient_error_pct": 0.1 + 0.6 * (b - 0.6) ** 2 + 0.4 * (g - 0.4) ** 2,
+                             "pressure_std_pct": 0.5 + b + 0.5 * g, "pressure_scatter_pct": 1.0,
+                             "probe_mean_error_pct": -1.0, "timings.wall_s": 0.1})
+    return pd.DataFrame(rows)
+
+
+def test_a_binding_threshold_is_named_active():
+    """gradient_error < 0.2 excludes the score's corner, so it is active (and without it the optimum goes to
+    the corner); max_velocity < 100 is met everywhere and is not."""
+    th = {"gradient_error_pct": "< 0.2", "max_velocity": "< 100"}
+    a = analyse(_smooth_table(), _best_score_study(), thresholds=th)
+    b = a.binding
+    assert a.main.optimum["feasible"]
+    assert b["active"] == ["gradient_error_pct"]
+    for r in b["resolutions"].values():
+        assert 0.2 < r["surface_feasible"] < 0.8
+        assert r["per_threshold"]["max_velocity"] == 1.0
+    without = b["optimum_without"]["gradient_error_pct"]
+    assert without["beta"] == pytest.approx(0.1, abs=0.03) and without["gamma"] == pytest.approx(0.1, abs=0.03)
+    assert a.main.optimum["beta"] > 0.15
+
+
+def test_optimum_region_is_tight_on_a_clear_minimum_and_wide_on_noise():
+    """Clear minimum: the score 0.5 + beta + gamma/2 (exact, no noise) is lowest at the corner (0.1, 0.1), so
+    the 95 % credible set is a few nodes there and holds the point optimum. Pure noise: the same table with the
+    score replaced by 0.5 + N(0, 0.05) has no best point, and the set spreads over much of the domain."""
+    study = _best_score_study()
+    clear = analyse(_smooth_table(), study, thresholds={"max_velocity": "< 100"})
+    r = clear.region
+    assert r is not None and r["set_fraction"] < 0.05
+    assert r["bounds"]["beta"][0] == pytest.approx(0.1) and r["bounds"]["gamma"][0] == pytest.approx(0.1)
+    assert r["p_point"] >= 0.2
+    table = _smooth_table()
+    rng = np.random.default_rng(3)
+    table["pressure_std_pct"] = 0.5 + rng.normal(0.0, 0.05, len(table))
+    noisy = analyse(table, study, thresholds={"max_velocity": "< 100"}).region
+    assert noisy["set_fraction"] > 0.2 and noisy["p_best_max"] < 0.3

@@ -33,6 +33,8 @@ from mps_opt.analysis.select import (
 )
 from mps_opt.space import default_names
 from mps_opt.analysis.surrogate import Surface, SurfaceSpec, divergence_classifier, fit_surface
+from mps_opt.analysis.binding import filter_binding
+from mps_opt.analysis.optimum_region import optimum_region
 from mps_opt.analysis.tables import diagnostics, pareto_runs, standard_records
 from mps_opt.study.axes import DOMAIN_WARN_FRACTION
 from mps_opt.analysis.rows import METRICS, USABLE, Resolution, passes_filter, resolutions, rows_of
@@ -81,6 +83,12 @@ class Analysis:
     pareto: pd.DataFrame
     diagnostics: pd.DataFrame
     warnings: tuple[str, ...]
+    binding: Mapping[str, Any] | None = None
+    """Does the filter bind (mps_opt.analysis.binding.filter_binding), for the primary policy."""
+    region: Mapping[str, Any] | None = None
+    """The optimum as a region: P(best) and the 95 % credible set (mps_opt.analysis.optimum_region)."""
+    holdout: Mapping[str, Any] | None = None
+    """Held-out validation of the primary surfaces (mps_opt.analysis.holdout.holdout_check)."""
 
     @property
     def inputs(self) -> tuple[str, ...]:
@@ -262,11 +270,21 @@ def analyse(df: pd.DataFrame, study: Study, thresholds: Mapping[str, str] | None
     elif study.surrogate.fit:
         notes.append(f"surfaces not fitted: the study's design is {study.design!r} (a list of points)")
     diag, n = diagnostics(policies)
+    binding = None
+    main = policies.get(study.surrogate.diverged_policy)
+    if main is not None and thresholds:
+        def refilter(th):
+            return filter_surfaces(main.surfaces, main.stability, th, grid, score=study.select.score,
+                                   rule=study.select.rule, names=study.inputs)
+        binding = filter_binding(df, res_list, main, thresholds, grid, study.inputs, refilter)
+    region = None
+    if main is not None and study.select.score:
+        region = optimum_region(study, main.surfaces, thresholds, study.select.score, main.optimum)
     return Analysis(
         study=study, results=df, resolutions=tuple(res_list), grid=grid, thresholds=thresholds,
         policies=policies, primary=study.surrogate.diverged_policy,
         standard=standard_records(df, study, res_list), pareto=pareto_runs(df, study, res_list), diagnostics=diag,
-        warnings=tuple(notes + n))
+        warnings=tuple(notes + n), binding=binding, region=region)
 
 
 def _domain_notes(study: Study) -> list[str]:

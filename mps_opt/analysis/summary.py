@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from mps_opt.analysis.optimum_region import region_summary
 from mps_opt.analysis.study_analysis import Analysis
 from mps_opt.study.axes import axis_to_dict
 
@@ -80,6 +81,7 @@ def build_summary(analysis: Analysis, counts: Mapping[str, int], figure_runs: Ma
         "runs_missing": counts.get("runs_missing", 0),
         "runs_diverged": counts["runs_diverged"],
         "runs_failed": counts.get("runs_failed", 0),
+        "holdout_runs": dict(counts.get("holdout_runs") or {}),
         "figure_runs": dict(figure_runs),
         "thresholds": dict(analysis.thresholds),
         "max_velocity_unit": "sqrt(g h)",
@@ -94,6 +96,9 @@ def build_summary(analysis: Analysis, counts: Mapping[str, int], figure_runs: Ma
         "surface_rmse_by_policy": rmse,
         "feasible_area": dict(main.areas) if main is not None else {},
         "feasible_area_by_policy": {p: dict(res.areas) for p, res in analysis.policies.items()},
+        "filter_binding": analysis.binding,
+        "optimum_region": region_summary(analysis.region),
+        "holdout": None if analysis.holdout is None else {k: v for k, v in analysis.holdout.items() if k != "rows"},
         "warnings": list(analysis.warnings),
         "wall_s": wall_s,
         **(extra or {}),

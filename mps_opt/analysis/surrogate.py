@@ -201,6 +201,13 @@ class Surface:
         return float(self.gp.kernel_.k2.noise_level)
 
     @property
+    def noise_share(self) -> float:
+        """Share of the fitted variance the GP puts in the white noise, noise / (signal + noise): above 0.5
+        the surface is noise-dominated (its optimum is mostly the argmin of noise)."""
+        signal = float(self.gp.kernel_.k1.k1.constant_value)
+        return self.noise_level / (signal + self.noise_level)
+
+    @property
     def bounds_hit(self) -> list[str]:
         """Names of hyperparameters within BOUND_RTOL (log-width fraction) of a bound."""
         return hyperparameters_at_bounds(self.gp.kernel_, input_names=self.space.names)

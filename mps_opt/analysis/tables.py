@@ -16,6 +16,10 @@ from mps_opt.study.definition import Study
 __all__ = ["diagnostics", "standard_records", "pareto_runs"]
 
 
+NOISE_DOMINATED = 0.5
+"""A surface whose fitted white noise is more than this share of its variance is called noise-dominated."""
+
+
 def diagnostics(policies: Mapping[str, Any]) -> tuple[pd.DataFrame, list[str]]:
     """LOO Q2 / RMSE, hyperparameters and bound hits per surface; warnings for bound hits."""
     rows, notes = [], []
@@ -28,7 +32,11 @@ def diagnostics(policies: Mapping[str, Any]) -> tuple[pd.DataFrame, list[str]]:
                              "log": s.spec.log, "n_used": int(s.used.sum()),
                              "n_diverged": int(s.diverged.sum()), "q2": s.q2, "rmse": s.rmse,
                              **{f"length_scale_{k}": v for k, v in ls.items()},
-                             "noise": s.noise_level, "bounds_hit": ", ".join(hits)})
+                             "noise": s.noise_level, "noise_share": s.noise_share,
+                             "bounds_hit": ", ".join(hits)})
+                if s.noise_share > NOISE_DOMINATED or s.q2 < 0.5:
+                    notes.append(f"{policy} {res} {name}: noise-dominated surface (noise share "
+                                 f"{s.noise_share:.2f}, Q2 {s.q2:.2f}): its minimum is weak evidence of a best point")
                 if hits:
                     notes.append(f"{policy} {res} {name}: hyperparameter(s) on a bound: {', '.join(hits)}")
     if any(r["bounds_hit"] for r in rows):

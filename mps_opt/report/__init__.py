@@ -7,7 +7,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from mps_opt.report import profile_figures, run_table_figures, slice_figures, surface_figures
+from mps_opt.report import profile_figures, region_figures, run_table_figures, slice_figures, surface_figures
 from mps_opt.report.context import REPORT_DIR, FigureSpec, ReportContext
 from mps_opt.report.html import markdown_to_html
 from mps_opt.report.index_page import render_index
@@ -17,9 +17,10 @@ __all__ = ["FIGURES", "REPORT_DIR", "ReportContext", "render_report"]
 
 PAGE_ORDER = ("fig2_compression_vs_gamma", "fig2_compression", "fig_resolutions", "fig3_surfaces", "fig3_curves",
               "fig3_slices", "fig_profiles", "fig4_filter", "fig4_filter_curves", "fig4_filter_slices",
-              "fig_p_feasible", "fig_p_feasible_curves", "fig_p_feasible_slices", "fig5_pressure_profile",
+              "fig_p_feasible", "fig_p_feasible_curves", "fig_p_feasible_slices", "fig_optimum_region", "fig5_pressure_profile",
               "fig6_probe_pressure", "fig_loo", "fig_speed_accuracy")
-_SPECS = (*run_table_figures.FIGURES, *surface_figures.FIGURES, *slice_figures.FIGURES, *profile_figures.FIGURES)
+_SPECS = (*run_table_figures.FIGURES, *surface_figures.FIGURES, *slice_figures.FIGURES, *region_figures.FIGURES,
+          *profile_figures.FIGURES)
 _REGISTERED = {f.name: f for f in _SPECS}
 if len(_REGISTERED) != len(_SPECS):
     raise RuntimeError("two report figures share a name")

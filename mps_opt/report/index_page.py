@@ -10,6 +10,7 @@ from typing import Any
 from mps_opt.report.context import ReportContext
 from mps_opt.report.style import display
 from mps_opt.report.tables import fmt, frame_table, md_table, names_text, point_text
+from mps_opt.analysis.binding import binding_table
 from mps_opt.analysis.select import parse_thresholds
 from mps_opt.analysis.study_analysis import METRICS, passes_filter
 
@@ -91,6 +92,14 @@ def _optimum(ctx: ReportContext) -> str:
                     f"P(feasible) = {o['p_feasible']:.2g}, and it is **not feasible**: "
                     f"{_failing(ctx, o) or 'the surfaces miss a threshold there'}.")
     head += ["", f"Rule: {o['rule']}."]
+    r = ctx.analysis.region
+    if r is not None:
+        spread = "; ".join(f"{n} {lo:.3g}-{hi:.3g}" for n, (lo, hi) in r["bounds"].items())
+        head += ["", f"**As a region** ({r['draws']} joint posterior draws of the noise-free "
+                 f"{ctx.analysis.study.select.score} surfaces): the point above is the best with probability "
+                 f"{r['p_point']:.2f} (highest of any point {r['p_best_max']:.2f}); the 95 % credible set holds "
+                 f"{r['set_size']} of {r['feasible_nodes']} feasible grid points ({r['set_fraction']:.0%}), "
+                 f"spanning {spread}. Points in that set cannot be told apart from the best by these data."]
     return "\n".join(head)
 
 
@@ -146,14 +155,52 @@ def _policies(ctx: ReportContext) -> str:
                   "P(feasible)"], rows)])
 
 
+def _binding(ctx: ReportContext) -> str:
+    """Does the filter bind: feasible shares per resolution and the thresholds active at the optimum."""
+    b = ctx.analysis.binding
+    if not b:
+        return ""
+    active = b["active"]
+    verdict = (f"Active at the optimum (dropping it moves the optimum): **{', '.join(active)}**." if active else
+               "**No threshold is active at the optimum**: dropping any one of them leaves the optimum where it "
+               "is, so the filter selects nothing here and the optimum is the score's best point.")
+    return "\n".join(["## Does the filter bind?", "",
+                      frame_table(binding_table(b), list(binding_table(b).columns)), "",
+                      "Shares of the runs (measured) and of the surface grid (surface means) that meet every "
+                      "threshold, and each threshold alone. " + verdict])
+
+
+def _holdout(ctx: ReportContext) -> str:
+    """Held-out validation: pooled coverage of the 95 % band and errors per objective."""
+    h = ctx.analysis.holdout
+    if not h:
+        return ""
+    p = h["pooled"]
+    if not p["n"]:
+        return (f"## Held-out validation\n\n{h['runs']} held-out runs, none usable yet "
+                f"({h['ok']} ok): rerun the sweep to compute them.")
+    verdict = ("meets" if p["meets_goal"] else "**misses**") + f" the goal {p['goal'][0]:.0%}-{p['goal'][1]:.0%}"
+    rows = [[name, o["n"], f"{o['coverage']:.0%}", fmt(o["rmse"], 3), f"{o['median_abs_rel_error']:.1%}"]
+            for name, o in h["objectives"].items()]
+    rows.append(["pooled", p["n"], f"{p['coverage']:.0%}", "", ""])
+    return "\n".join([
+        "## Held-out validation", "",
+        f"{h['runs']} runs at off-design points ({h['ok']} ok; Latin hypercube, [validate] seed), never fitted: "
+        f"{p['covered']} of {p['n']} observations inside the surfaces' 95 % predictive band ({p['coverage']:.0%}, "
+        f"which {verdict}). The band includes the fitted run-to-run noise.", "",
+        md_table(["objective", "n", "coverage of the 95 % band", "RMSE", "median |error| / value"], rows)])
+
+
 def _diagnostics(ctx: ReportContext) -> str:
     d = ctx.analysis.diagnostics
     if d.empty:
         return ""
     lines = ["## Surface diagnostics (leave-one-out)", "",
              frame_table(d, ["policy", "resolution", "objective", "log", "n_used", "n_diverged", "q2", "rmse",
-                             *[f"length_scale_{n}" for n in ctx.analysis.inputs], "bounds_hit"]),
-             "", "Length-scales are in units of each input's domain (the interval the surfaces map to [0, 1])."]
+                             "noise_share", *[f"length_scale_{n}" for n in ctx.analysis.inputs], "bounds_hit"]),
+             "", "Length-scales are in units of each input's domain (the interval the surfaces map to [0, 1]). "
+             "noise_share: the share of the surface's variance its GP puts in white noise; above 0.5 (or Q2 < 0.5) "
+             "the surface is noise-dominated and its minimum is weak evidence of a best point."]
     return "\n".join(lines)
 
 
@@ -193,7 +240,7 @@ def _files(ctx: ReportContext) -> str:
 
 
 SECTIONS: tuple[Callable[[ReportContext], str], ...] = (
-    _setup, _runs, _optimum, _comparison, _policies, _diagnostics, _warnings,
+    _setup, _runs, _optimum, _comparison, _policies, _binding, _holdout, _diagnostics, _warnings,
 )
 TAIL: tuple[Callable[[ReportContext], str], ...] = (_pareto, _runs_table, _files)
 

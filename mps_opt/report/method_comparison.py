@@ -80,10 +80,15 @@ def _wide(table: pd.DataFrame, res_col: str, metrics, reference: str) -> pd.Data
 
 
 def _figure(table: pd.DataFrame, res_col: str, metrics, methods, path: Path) -> str:
+    """One panel per metric (3 per row): mean and 95 % interval per method and resolution; a method with no
+    finite value at a resolution (all runs diverged) is written out instead of drawn."""
     shown = [m for m in metrics if m in set(table["metric"])]
-    fig, axes = new_figure(1, len(shown), panel=(3.3, 3.4))
+    ncols = min(3, len(shown))
+    nrows = -(-len(shown) // ncols)
+    fig, axes = new_figure(nrows, ncols, panel=(3.6, 3.0))
+    flat = axes.ravel()
     resolutions = sorted(table[res_col].unique(), reverse=True)
-    for ax, metric in zip(axes[0], shown):
+    for k_ax, (ax, metric) in enumerate(zip(flat, shown)):
         sub = table[table["metric"] == metric]
         for k, res in enumerate(resolutions):
             at = sub[np.isclose(sub[res_col], res)].set_index("method").reindex(methods)
@@ -92,12 +97,18 @@ def _figure(table: pd.DataFrame, res_col: str, metrics, methods, path: Path) -> 
             err = np.vstack([mean - at["ci_lo"].to_numpy(float), at["ci_hi"].to_numpy(float) - mean])
             ax.errorbar(mean, y, xerr=np.where(np.isfinite(err), err, 0.0), fmt="o", ms=4, capsize=2,
                         label=f"{res_col} = {res:g}")
-        ax.set_yticks(np.arange(len(methods)), methods if ax is axes[0][0] else [""] * len(methods), fontsize=7)
+            for yi, (n, runs) in zip(y, zip(at["n"].fillna(0), at["runs"].fillna(0))):
+                if runs and not n:
+                    ax.annotate(f"diverged {int(runs)}/{int(runs)}", (0.02, yi), xycoords=("axes fraction", "data"),
+                                fontsize=6, color="tab:red", va="center")
+        ax.set_yticks(np.arange(len(methods)), methods if k_ax % ncols == 0 else [""] * len(methods), fontsize=7)
         ax.set_title(_TITLES.get(metric, metric), fontsize=8)
         if metric != "compression_ratio":
             ax.set_xscale("log")
         ax.grid(alpha=0.3, axis="x", which="both")
-    axes[0][0].legend(fontsize=7)
+    for ax in flat[len(shown):]:
+        ax.set_visible(False)
+    flat[0].legend(fontsize=7)
     return str(save(fig, path).name)
 
 

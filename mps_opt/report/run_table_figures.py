@@ -57,6 +57,13 @@ def draw_compression(ctx: ReportContext) -> Figure:
         groups = rows.groupby(c_axis.name) if lines else [(None, rows)]
         for level, grp in groups:
             grp = grp.sort_values(x_axis.name)
+            if "replicate" in grp and grp.duplicated(list(a.study.inputs)).any():
+                ax.plot(grp[x_axis.name], grp["compression_ratio"], ".", ms=2, color="0.6")  # each realisation
+                means = grp.groupby(list(a.study.inputs), as_index=False)["compression_ratio"].mean()
+                grp = means.assign(status="ok").merge(
+                    grp.groupby(list(a.study.inputs), as_index=False)["status"].agg(
+                        lambda s: "ok" if (s == "ok").all() else "diverged"), on=list(a.study.inputs),
+                    suffixes=("_mean", "")).drop(columns="status_mean").sort_values(x_axis.name)
             colour = cmap(norm(level)) if lines else (
                 "tab:blue" if len(a.study.axes) == 1 else cmap(norm(grp[c_axis.name].to_numpy(float))))
             if lines or len(a.study.axes) == 1:
@@ -117,8 +124,8 @@ def draw_resolution_comparison(ctx: ReportContext) -> Figure:
     names = list(a.study.inputs)
     for ax, name in zip(axes[0], metrics):
         for k, res in enumerate(a.resolutions):
-            rows = rows_of(a.results, res).set_index(names)
-            values = [rows[name].get(p if len(p) > 1 else p[0], np.nan) for p in points]
+            rows = rows_of(a.results, res).groupby(names)[name].mean()  # replicates: their mean
+            values = [rows.get(p if len(p) > 1 else p[0], np.nan) for p in points]
             ax.bar(x + (k - (len(a.resolutions) - 1) / 2) * width, values, width, label=res.label)
         ax.set_xticks(x, ["(" + ", ".join(f"{v:g}" for v in p) + ")" for p in points], rotation=30, fontsize=7)
         ax.set_title(display(name), fontsize=9)

@@ -127,7 +127,7 @@ class _Progress:
             return None
         return (time.monotonic() - self.t0) / computed * (self.total - self.done)
 
-    def update(self, status: str, key: str) -> None:
+    def update(self, status: str, key: str, name: str = "", reason: str = "") -> None:
         self.counts[status] += 1
         self.done += 1
         if self.bar is not None:
@@ -136,12 +136,25 @@ class _Progress:
         elif self.mode == "lines":
             counts = " ".join(f"{k}={v}" for k, v in self._postfix().items())
             self.stream.write(f"[{self.done}/{self.total}] {counts} eta {_fmt_duration(self.eta())}"
-                              f" | {key} {status}\n")
+                              f" | {name + ' ' if name else ''}{status}{': ' + reason[:80] if reason else ''}"
+                              f" ({key})\n")
             self.stream.flush()
 
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
+
+
+def run_name(labels) -> str:
+    """A run named by its design labels, e.g. 'kk_report dh=0.015 seed=3' (group, scene, dim left out)."""
+    if not labels:
+        return ""
+    parts = []
+    for k, v in labels.items():
+        if k in ("group", "scene", "dim") or v is None:
+            continue
+        parts.append(str(v) if k == "method" else f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}")
+    return " ".join(parts)
 
 
 # --------------------------------------------------------------------------- driver
@@ -261,7 +274,7 @@ def run_designs(
                 except Exception as exc:  # task cancelled, pickling failed, dask gave up...
                     log.error("run %s lost (no record written, retried next time): %s: %s",
                               key, type(exc).__name__, exc)
-                    reporter.update("lost", key)
+                    reporter.update("lost", key, run_name(by_key[key].get("labels")))
                     continue
                 design = by_key[key]
                 record["sweep"] = {
@@ -271,7 +284,8 @@ def run_designs(
                 }
                 store.write(key, record)
                 computed += 1
-                reporter.update(record["status"], key)
+                reporter.update(record["status"], key, run_name(design["labels"]),
+                                str(record.get("reason") or "") if record["status"] != "ok" else "")
     except BaseException:
         for future in in_flight:
             future.cancel()

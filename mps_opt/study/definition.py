@@ -22,12 +22,15 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
+import numpy as np
+
 from mps_opt.space import InputSpace
 from mps_opt.study.axes import ALIASES, Axis, input_space, parse_axes
-from mps_opt.study.designs import DESIGNS, MAX_DESIGN_SIZE
+from mps_opt.study.designs import DESIGNS, MAX_DESIGN_SIZE, maximin_subset
 from mps_opt.study.settings import (
     DEFAULT_OBJECTIVES, DEFAULT_PARETO, POLICIES, SENSES, ExecutorSettings, ObjectiveSettings, ReportSettings,
-    SelectSettings, SurrogateSettings, parse_executor, parse_filter, parse_report, parse_select, parse_surrogate,
+    SelectSettings, SurrogateSettings, ValidateSettings, parse_executor, parse_filter, parse_report, parse_select,
+    parse_surrogate, parse_validate,
 )
 from mps_opt.study.fields import (
     StudyError, as_text, check_keys, flatten, integer, number_list, string, suggest, table,
@@ -41,11 +44,13 @@ __all__ = [
 ]
 
 SCHEMA = 1
+MAX_REPLICATES = 20
+"""Most realisations per design point (run.seed 1..replicates)."""
 """The study-file schema this module reads."""
 
-_TOP = ("schema", "study", "surrogate", "filter", "select", "executor", "report")
+_TOP = ("schema", "study", "surrogate", "filter", "select", "executor", "report", "validate")
 _STUDY = ("name", "description", "scene", "design", "design_size", "seed", "levels", "ranges", "log", "domain",
-          "points", "inputs", "dh", "dim", "set", "method")
+          "points", "inputs", "dh", "dim", "set", "method", "replicates", "replicated_points")
 _DESIGN_TABLES = {"levels": "levels", "ranges": "ranges", "points": "points"}
 _parse_executor = parse_executor  # campaign.py's name for it
 
@@ -72,6 +77,28 @@ class Study:
     executor: ExecutorSettings = ExecutorSettings()
     report: ReportSettings = ReportSettings()
     source: str = field(default="", compare=False)
+    replicates: int = 1
+    """Independent realisations (run.seed 1..replicates) per replicated design point; 1 = one lattice run."""
+    replicated_points: int | None = None
+    """How many design points are replicated (a space-filling subset; None = all); the others run seed 1."""
+    validate: ValidateSettings = ValidateSettings()
+
+    def seeds(self, index: int) -> tuple[int | None, ...]:
+        """run.seed values of design point ``index``: (None,) without replicates, else 1..replicates for the
+        replicated points and (1,) for the others (every run of a replicated study is a jittered realisation)."""
+        if self.replicates == 1:
+            return (None,)
+        return tuple(range(1, self.replicates + 1)) if index in self.replicated_indices else (1,)
+
+    @property
+    def replicated_indices(self) -> frozenset[int]:
+        """Indices of the replicated design points: greedy maximin in the unit input space, from the point
+        nearest the centre, so they spread over the domain (deterministic)."""
+        n = len(self.points)
+        k = n if self.replicated_points is None else min(self.replicated_points, n)
+        if k >= n:
+            return frozenset(range(n))
+        return frozenset(maximin_subset(self.space.to_unit(np.asarray(self.points, dtype=float)), k))
 
     @property
     def inputs(self) -> tuple[str, ...]:
@@ -212,6 +239,14 @@ def parse_study(data: Mapping[str, Any], source: str = "<dict>") -> Study:
     if dims is not None and "scene.dim" in fixed:
         raise StudyError("study.set: scene.dim is given by study.dim; set it in one place")
     surrogate = parse_surrogate(table(data, "surrogate", ""))
+    replicates = integer(study.get("replicates", 1), "study.replicates", 1, MAX_REPLICATES)
+    replicated = study.get("replicated_points")
+    if replicated is not None:
+        if replicates == 1:
+            raise StudyError("study.replicated_points: needs study.replicates >= 2")
+        replicated = integer(replicated, "study.replicated_points", 1, MAX_DESIGN_SIZE)
+    if replicates > 1 and "run.seed" in fixed:
+        raise StudyError("study.set: run.seed is set per run by study.replicates; set one of them")
     parsed = Study(
         name=name,
         description=string(study.get("description", ""), "study.description"),
@@ -224,7 +259,8 @@ def parse_study(data: Mapping[str, Any], source: str = "<dict>") -> Study:
         select=parse_select(table(data, "select", ""), surrogate.objectives, len(axes)),
         executor=parse_executor(table(data, "executor", "")),
         report=parse_report(table(data, "report", "")),
-        source=source,
+        source=source, replicates=replicates, replicated_points=replicated,
+        validate=parse_validate(table(data, "validate", "")),
     )
     expand(parsed)
     return parsed
@@ -277,7 +313,7 @@ def resolution_label(dim: int, dh: float, mixed_dims: bool) -> str:
 
 
 def run_config(study: Study, point: Sequence[float] | Mapping[str, float], dh: float,
-               dim: int | None) -> dict[str, Any]:
+               dim: int | None, seed: int | None = None) -> dict[str, Any]:
     """Resolved run config (``Config.to_dict()``) of one design point (values in axis order, or by axis
     name); StudyError on a bad override."""
     from mps_opt.config import ConfigError, resolve
@@ -288,6 +324,8 @@ def run_config(study: Study, point: Sequence[float] | Mapping[str, float], dh: f
     overrides.update({a.key: repr(float(v)) for a, v in zip(study.axes, values)})
     if dim is not None:
         overrides["scene.dim"] = str(dim)
+    if seed is not None:
+        overrides["run.seed"] = str(seed)
     try:
         return resolve(study.scene, overrides).to_dict()
     except ConfigError as exc:
@@ -300,10 +338,13 @@ def expand(study: Study) -> list[dict[str, Any]]:
     designs = []
     for dim in study.dims or (None,):
         for dh in study.dh:
-            for point in study.points:
-                cfg = run_config(study, point, dh, dim)
-                designs.append({"run_config": cfg, "labels": {
-                    **dict(zip(study.inputs, point)), "dh": dh, "dim": int(cfg["scene"]["dim"])}})
+            for i, point in enumerate(study.points):
+                for seed in study.seeds(i):
+                    cfg = run_config(study, point, dh, dim, seed)
+                    labels = {**dict(zip(study.inputs, point)), "dh": dh, "dim": int(cfg["scene"]["dim"])}
+                    if seed is not None:
+                        labels["replicate"] = seed
+                    designs.append({"run_config": cfg, "labels": labels})
     return designs
 
 
@@ -335,6 +376,10 @@ def study_to_dict(study: Study) -> dict[str, Any]:
     if any(a.domain_given for a in study.axes):
         body["domain"] = {_spelled(a): list(a.domain) for a in study.axes if a.domain_given}
     body["set"] = dict(study.set)
+    if study.replicates > 1:
+        body["replicates"] = study.replicates
+        if study.replicated_points is not None:
+            body["replicated_points"] = study.replicated_points
     objectives = {}
     for name, o in study.surrogate.objectives.items():
         entry: dict[str, Any] = {"log": o.log}
@@ -356,4 +401,5 @@ def study_to_dict(study: Study) -> dict[str, Any]:
                    "pareto": dict(study.select.pareto)},
         "executor": executor,
         "report": {"figure_runs": study.report.figure_runs},
+        "validate": {"points": study.validate.points, "seed": study.validate.seed},
     }

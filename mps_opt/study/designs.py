@@ -23,7 +23,7 @@ import numpy as np
 
 from mps_opt.study.axes import Axis
 
-__all__ = ["Design", "DESIGNS", "SAMPLE_DIGITS", "MAX_DESIGN_SIZE"]
+__all__ = ["Design", "DESIGNS", "SAMPLE_DIGITS", "MAX_DESIGN_SIZE", "maximin_subset"]
 
 Point = tuple[float, ...]
 Build = Callable[[Sequence[Axis], "int | None", "int | None", "Sequence[Point] | None"], tuple[Point, ...]]
@@ -92,3 +92,16 @@ DESIGNS: Mapping[str, Design] = MappingProxyType({
     "points": Design("points", "points", False, False, _points, "the explicit study.points"),
 })
 """Design name -> Design; read-only."""
+
+
+def maximin_subset(unit_points: np.ndarray, k: int) -> list[int]:
+    """Indices of k points spread over the unit cube: greedy maximin from the point nearest the centre
+    (each next point the farthest from those chosen; ties by lowest index, so deterministic)."""
+    U = np.asarray(unit_points, dtype=float)
+    chosen = [int(np.argmin(((U - 0.5) ** 2).sum(axis=1)))]
+    dist = ((U - U[chosen[0]]) ** 2).sum(axis=1)
+    while len(chosen) < min(k, len(U)):
+        nxt = int(np.argmax(dist))
+        chosen.append(nxt)
+        dist = np.minimum(dist, ((U - U[nxt]) ** 2).sum(axis=1))
+    return chosen

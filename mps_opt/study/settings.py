@@ -16,7 +16,8 @@ from mps_opt.study.fields import (
 __all__ = [
     "POLICIES", "SENSES", "ObjectiveSettings", "DEFAULT_OBJECTIVES", "DEFAULT_PARETO", "SurrogateSettings",
     "SelectSettings", "ExecutorSettings", "ReportSettings", "DEFAULT_GRID", "MAX_GRID_NODES",
-    "parse_surrogate", "parse_filter", "parse_select", "parse_executor", "parse_report",
+    "parse_surrogate", "parse_filter", "parse_select", "parse_executor", "parse_report", "ValidateSettings",
+    "parse_validate", "DEFAULT_HOLDOUT",
 ]
 
 POLICIES = ("clip", "mask")
@@ -27,6 +28,9 @@ _OBJECTIVE = ("log", "clip", "diverged_value")
 _SELECT = ("score", "rule", "grid", "pareto")
 _EXECUTOR = ("kind", "workers", "scheduler")
 _REPORT = ("figure_runs",)
+_VALIDATE = ("points", "seed")
+#: Held-out points per resolution of a study that fits surfaces, unless [validate] points says otherwise.
+DEFAULT_HOLDOUT = 15
 #: The [executor] kinds; mps_opt.runs.executors.EXECUTORS holds one factory per kind (a test checks both agree).
 EXECUTOR_KINDS = ("serial", "process", "dask-local", "dask")
 
@@ -178,6 +182,21 @@ def parse_executor(raw: Mapping[str, Any]) -> ExecutorSettings:
         kind=string(raw.get("kind", "process"), "executor.kind", EXECUTOR_KINDS),
         workers=None if workers == "auto" else workers,
         scheduler=None if scheduler is None else string(scheduler, "executor.scheduler"))
+
+
+@dataclass(frozen=True)
+class ValidateSettings:
+    """[validate]: held-out points per resolution (space-filling, seeded; 0 = none) that check the surfaces."""
+
+    points: int = DEFAULT_HOLDOUT
+    seed: int = 1
+
+
+def parse_validate(raw: Mapping[str, Any]) -> ValidateSettings:
+    """[validate]: points (0..200), seed."""
+    check_keys(raw, _VALIDATE, "validate")
+    return ValidateSettings(points=integer(raw.get("points", DEFAULT_HOLDOUT), "validate.points", 0, 200),
+                            seed=integer(raw.get("seed", 1), "validate.seed", 0))
 
 
 def parse_report(raw: Mapping[str, Any]) -> ReportSettings:

@@ -325,6 +325,9 @@ def _print_result(summary: dict[str, Any], out: Path) -> int:
     if summary.get("partial"):
         partial = (f"PARTIAL: {summary['runs_missing']} of {summary['runs_total']} runs missing (rerun the "
                    f"sweep to compute them; this analysis is in {summary.get('results_file')}); ")
+    held = (summary.get("holdout") or {}).get("pooled") or {}
+    if held.get("n"):
+        best += f"; held-out coverage {held['coverage']:.0%} of {held['n']}"
     print(f"mps_opt.sweep: {partial}{runs}; {best}; {summary['wall_s']:.1f} s; report "
           f"{out / 'report' / 'index.md'}", flush=True)
     return 1 if summary.get("partial") else 0

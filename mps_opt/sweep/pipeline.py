@@ -11,6 +11,7 @@ analysis, or one at least as full, replaces the main files and removes stale par
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import time
 from collections.abc import Mapping
@@ -23,6 +24,7 @@ import tomli_w
 
 from mps_opt import SOLVER_VERSION
 from mps_opt.run import run_record
+from mps_opt.analysis.holdout import holdout_check
 from mps_opt.analysis.study_analysis import SURROGATES_NAME, USABLE, Analysis, analyse, save_surrogates
 from mps_opt.runs.driver import run_designs
 from mps_opt.runs.executors import SerialExecutor
@@ -31,6 +33,7 @@ from mps_opt.runs.pool import LOCAL_KINDS, study_executor
 from mps_opt.runs.results import RESULTS_NAME, gather_results
 from mps_opt.runs.store import RunStore
 from mps_opt.study.definition import Study, StudyError, expand, load_study, study_to_dict
+from mps_opt.study.holdout import expand_holdout
 from mps_opt.analysis.summary import build_summary, write_summary
 
 __all__ = ["SweepOptions", "CONFIG_NAME", "PARTIAL_RESULTS_NAME", "PARTIAL_SURROGATES_NAME", "run_study",
@@ -107,6 +110,8 @@ def _finish(run_dir: Path, counts: Mapping[str, int], figure_counts: Mapping[str
                             extra={"solver_version": SOLVER_VERSION, "mode": mode,
                                    "run_dir": str(run_dir), **outputs})
     render_report(run_dir, analysis, summary, fig_data)
+    if analysis.holdout and analysis.holdout["rows"]:
+        pd.DataFrame(analysis.holdout["rows"]).to_csv(run_dir / "report" / "holdout.csv", index=False)
     summary["wall_s"] = time.perf_counter() - t0
     write_summary(summary, run_dir)
     return summary
@@ -150,6 +155,11 @@ def _analyse(study: Study, designs: list[dict], store: RunStore,
     results_name, surrogates_name = _output_names(run_dir, usable, len(df))
     store.write_parquet(df, results_name)
     analysis = analyse(df, study)
+    held = expand_holdout(study)
+    if held and analysis.main is not None:
+        hdf = gather_results(held, store, SOLVER_VERSION)
+        analysis = dataclasses.replace(analysis, holdout=holdout_check(
+            hdf, analysis.resolutions, analysis.main.surfaces, study.inputs))
     if analysis.policies:
         save_surrogates(analysis, run_dir, surrogates_name)
     outputs = {"partial": usable < len(df), "results_file": results_name,
@@ -185,11 +195,16 @@ def run_study(study: Study, opts: SweepOptions, stream: TextIO | None = None) ->
     with study_executor(opts.kind, opts.workers, opts.scheduler, study.scene, dims) as executor:
         counts = run_designs(designs, store, run_record, executor, solver_version=SOLVER_VERSION,
                              progress=opts.progress, progress_stream=stream)
+        held = expand_holdout(study)
+        held_counts = run_designs(held, store, run_record, executor, solver_version=SOLVER_VERSION,
+                                  progress=opts.progress, progress_stream=stream) if held else {}
         analysis, outputs = _analyse(study, designs, store, run_dir)
         plan = _figure_plan(study, run_dir, analysis)
         fig_executor = executor if opts.kind in LOCAL_KINDS else SerialExecutor()
         figure_counts = run_figure_runs(plan, fig_executor)
-    counts = {**counts, "runs_missing": _missing(analysis)}
+    counts = {**counts, "runs_missing": _missing(analysis),
+              "holdout_runs": {k: held_counts.get(k, 0) for k in ("runs_total", "runs_computed", "runs_reused",
+                                                                   "runs_diverged", "runs_lost")}}
     return _finish(run_dir, counts, figure_counts, plan, analysis, outputs, t0, "sweep")
 
 
