@@ -37,11 +37,12 @@ def test_study_loads_expands_and_round_trips(name):
     study = load_study(name)
     assert study.name == name
     designs = expand(study)
-    assert len(designs) == len(study.points) * len(study.dh) * len(study.dims or (None,))
+    per_resolution = sum(len(study.seeds(i)) for i in range(len(study.points)))  # replicates: several seeds
+    assert len(designs) == per_resolution * len(study.dh) * len(study.dims or (None,))
     keys = {run_key(d["run_config"], SOLVER_VERSION) for d in designs}
     assert len(keys) == len(designs)
     for d in designs:
-        assert set(d["labels"]) == {*study.inputs, "dh", "dim"}
+        assert set(d["labels"]) == {*study.inputs, "dh", "dim", *(("replicate",) if study.replicates > 1 else ())}
         for axis in study.axes:
             section, _, field = axis.key.partition(".")
             assert d["run_config"][section][field] == d["labels"][axis.name]

@@ -56,7 +56,11 @@ def test_one_record_per_design(study_run):
     study = load_study(E2E_STUDY)
     expected = len(study.levels["beta"]) * len(study.levels["gamma"]) * len(study.dh)
     assert len(set(keys)) == len(designs) == expected
-    assert sorted(store.keys()) == sorted(keys)
+    from mps_opt.study.holdout import expand_holdout
+
+    held = [run_key(d["run_config"], SOLVER_VERSION) for d in expand_holdout(study)]
+    assert held and not set(held) & set(keys)  # the held-out runs are stored too, apart from the design
+    assert sorted(store.keys()) == sorted(keys + held)
     for design, key in zip(designs, keys):
         record = store.read(key)
         assert record["status"] in ("ok", "diverged", "failed")

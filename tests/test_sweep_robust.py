@@ -249,8 +249,8 @@ def test_partial_report_keeps_the_fuller_analysis(tiny_dir, tmp_path):
     shutil.copytree(tiny_dir, run)
     full_results = (run / "results.parquet").read_bytes()
     full_surrogates = (run / "surrogates.pkl").read_bytes()
-    records = _records(run)
-    for p in records[:4]:
+    records = [p for p in _records(run) if "holdout" not in json.loads(p.read_text())["sweep"]["labels"]]
+    for p in records[:4]:  # four design runs (the held-out runs are not part of the design's count)
         p.rename(tmp_path / p.name)
 
     code, stdout, _ = _run(["report", str(run)])

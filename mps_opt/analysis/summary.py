@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from mps_opt.analysis.optimum_region import region_summary
+from mps_opt.analysis.tables import trust_notes
 from mps_opt.analysis.study_analysis import Analysis
 from mps_opt.study.axes import axis_to_dict
 
@@ -98,6 +99,7 @@ def build_summary(analysis: Analysis, counts: Mapping[str, int], figure_runs: Ma
         "feasible_area_by_policy": {p: dict(res.areas) for p, res in analysis.policies.items()},
         "filter_binding": analysis.binding,
         "optimum_region": region_summary(analysis.region),
+        "weak_surfaces": trust_notes(analysis.diagnostics) if not analysis.diagnostics.empty else [],
         "holdout": None if analysis.holdout is None else {k: v for k, v in analysis.holdout.items() if k != "rows"},
         "warnings": list(analysis.warnings),
         "wall_s": wall_s,

@@ -13,11 +13,26 @@ from mps_opt.analysis.select import pareto_front
 from mps_opt.analysis.rows import METRICS, Resolution, rows_of
 from mps_opt.study.definition import Study
 
-__all__ = ["diagnostics", "standard_records", "pareto_runs"]
+__all__ = ["diagnostics", "trust_notes", "standard_records", "pareto_runs", "NOISE_DOMINATED"]
 
 
 NOISE_DOMINATED = 0.5
 """A surface whose fitted white noise is more than this share of its variance is called noise-dominated."""
+
+
+def trust_notes(diag: pd.DataFrame) -> list[str]:
+    """Surfaces whose minimum is weak evidence: noise-dominated (noise share > NOISE_DOMINATED) or poorly
+    predicted (leave-one-out Q2 < 0.5)."""
+    notes = []
+    for _, r in diag.iterrows():
+        why = []
+        if r["noise_share"] > NOISE_DOMINATED:
+            why.append(f"noise-dominated (noise share {r['noise_share']:.2f})")
+        if r["q2"] < 0.5:
+            why.append(f"poorly predicted (Q2 {r['q2']:.2f})")
+        if why:
+            notes.append(f"{r['policy']} {r['resolution']} {r['objective']}: {' and '.join(why)}")
+    return notes
 
 
 def diagnostics(policies: Mapping[str, Any]) -> tuple[pd.DataFrame, list[str]]:
@@ -34,9 +49,6 @@ def diagnostics(policies: Mapping[str, Any]) -> tuple[pd.DataFrame, list[str]]:
                              **{f"length_scale_{k}": v for k, v in ls.items()},
                              "noise": s.noise_level, "noise_share": s.noise_share,
                              "bounds_hit": ", ".join(hits)})
-                if s.noise_share > NOISE_DOMINATED or s.q2 < 0.5:
-                    notes.append(f"{policy} {res} {name}: noise-dominated surface (noise share "
-                                 f"{s.noise_share:.2f}, Q2 {s.q2:.2f}): its minimum is weak evidence of a best point")
                 if hits:
                     notes.append(f"{policy} {res} {name}: hyperparameter(s) on a bound: {', '.join(hits)}")
     if any(r["bounds_hit"] for r in rows):

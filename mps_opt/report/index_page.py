@@ -11,6 +11,7 @@ from mps_opt.report.context import ReportContext
 from mps_opt.report.style import display
 from mps_opt.report.tables import fmt, frame_table, md_table, names_text, point_text
 from mps_opt.analysis.binding import binding_table
+from mps_opt.analysis.tables import trust_notes
 from mps_opt.analysis.select import parse_thresholds
 from mps_opt.analysis.study_analysis import METRICS, passes_filter
 
@@ -201,6 +202,9 @@ def _diagnostics(ctx: ReportContext) -> str:
              "", "Length-scales are in units of each input's domain (the interval the surfaces map to [0, 1]). "
              "noise_share: the share of the surface's variance its GP puts in white noise; above 0.5 (or Q2 < 0.5) "
              "the surface is noise-dominated and its minimum is weak evidence of a best point."]
+    weak = trust_notes(d)
+    if weak:
+        lines += ["", "Surfaces whose minimum is weak evidence: " + "; ".join(weak) + "."]
     return "\n".join(lines)
 
 
