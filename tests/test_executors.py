@@ -167,6 +167,7 @@ def test_progress_lines_when_ci(tmp_path, monkeypatch):
         for line, design in zip(lines, DESIGNS[:3]):  # each line names its run by the design's labels
             assert f"beta={design['labels']['beta']:g} " in line and f"gamma={design['labels']['gamma']:g} " in line
         assert "failed: " in lines[1]  # and says why a run did not finish ok
+        assert all(" s (" in line for line in lines)  # and how long each took
 
         monkeypatch.delenv("CI")
         bar = io.StringIO()

@@ -25,3 +25,16 @@ def test_solver_registry_matches_config_choices():
     from mps_opt.kernel.solvers import SOLVERS
 
     assert set(SOLVER_NAMES) == set(SOLVERS)
+
+
+def test_console_scripts_point_at_the_command_lines():
+    """mps-run, mps-sweep and mps-recommend work from any folder after `pip install .`."""
+    import importlib
+    import tomllib
+    from pathlib import Path
+
+    scripts = tomllib.loads((Path(__file__).resolve().parents[1] / "pyproject.toml").read_text())["project"]["scripts"]
+    assert {"mps-run", "mps-sweep", "mps-recommend"} <= set(scripts)
+    for target in scripts.values():
+        module, _, name = target.partition(":")
+        assert callable(getattr(importlib.import_module(module), name)), target

@@ -127,7 +127,7 @@ class _Progress:
             return None
         return (time.monotonic() - self.t0) / computed * (self.total - self.done)
 
-    def update(self, status: str, key: str, name: str = "", reason: str = "") -> None:
+    def update(self, status: str, key: str, name: str = "", reason: str = "", seconds: float | None = None) -> None:
         self.counts[status] += 1
         self.done += 1
         if self.bar is not None:
@@ -137,7 +137,7 @@ class _Progress:
             counts = " ".join(f"{k}={v}" for k, v in self._postfix().items())
             self.stream.write(f"[{self.done}/{self.total}] {counts} eta {_fmt_duration(self.eta())}"
                               f" | {name + ' ' if name else ''}{status}{': ' + reason[:80] if reason else ''}"
-                              f" ({key})\n")
+                              f"{f' in {seconds:.1f} s' if seconds is not None else ''} ({key})\n")
             self.stream.flush()
 
     def close(self) -> None:
@@ -284,8 +284,10 @@ def run_designs(
                 }
                 store.write(key, record)
                 computed += 1
+                wall = (record.get("sweep") or {}).get("wall_s", (record.get("timings") or {}).get("wall_s"))
                 reporter.update(record["status"], key, run_name(design["labels"]),
-                                str(record.get("reason") or "") if record["status"] != "ok" else "")
+                                str(record.get("reason") or "") if record["status"] != "ok" else "",
+                                float(wall) if isinstance(wall, (int, float)) else None)
     except BaseException:
         for future in in_flight:
             future.cancel()
