@@ -162,9 +162,16 @@ def _binding(ctx: ReportContext) -> str:
     if not b:
         return ""
     active = b["active"]
-    verdict = (f"Active at the optimum (dropping it moves the optimum): **{', '.join(active)}**." if active else
-               "**No threshold is active at the optimum**: dropping any one of them leaves the optimum where it "
-               "is, so the filter selects nothing here and the optimum is the score's best point.")
+    smallest = min((r["surface_feasible"], label) for label, r in b["resolutions"].items())
+    if active:
+        verdict = f"Active at the optimum (dropping it moves the optimum): **{', '.join(active)}**."
+    elif smallest[0] < 0.999:
+        verdict = (f"**No threshold is active at the optimum**: they cut the feasible region (to "
+                   f"{smallest[0]:.0%} of the surface at {smallest[1]}) but the score's best point already "
+                   "meets them, so dropping any one leaves the optimum where it is.")
+    else:
+        verdict = ("**The filter does not bind**: every threshold holds on the whole surface, so the optimum "
+                   "is the score's best point.")
     return "\n".join(["## Does the filter bind?", "",
                       frame_table(binding_table(b), list(binding_table(b).columns)), "",
                       "Shares of the runs (measured) and of the surface grid (surface means) that meet every "
