@@ -144,12 +144,17 @@ class Config:
         return out
 
 
+def _is_int(ftype) -> bool:
+    """An int field, optional or not (annotations are strings here: `from __future__ import annotations`)."""
+    return ftype is int or str(ftype).replace(" ", "") in ("int", "int|None")
+
+
 def _convert(raw: Any, spec, key: str, ftype) -> Any:
     """Parse a CLI string (or pass a TOML value) to the field's type; a clear error otherwise."""
     if not isinstance(raw, str):
         if isinstance(raw, bool) or not isinstance(raw, (int, float)):
             return raw
-        if ftype in ("int", int, "int | None") and float(raw).is_integer():
+        if _is_int(ftype) and float(raw).is_integer():
             return int(raw)
         if "float" in str(ftype) and isinstance(raw, int):
             return float(raw)  # 1 and 1.0 must resolve (and hash) alike
@@ -175,7 +180,7 @@ def _convert(raw: Any, spec, key: str, ftype) -> Any:
         value = float(text)
     except ValueError:
         raise ConfigError(f"{key} = {raw!r}: not a number; allowed {spec.describe()}") from None
-    if ftype in ("int", int, "int | None"):
+    if _is_int(ftype):
         if not value.is_integer():
             raise ConfigError(f"{key} = {raw!r}: not a whole number; allowed {spec.describe()}")
         return int(value)

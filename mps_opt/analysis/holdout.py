@@ -18,18 +18,12 @@ import pandas as pd
 from scipy import stats
 
 from mps_opt.analysis.rows import Resolution, rows_of
+from mps_opt.analysis.surrogate import prepare_targets
 
 __all__ = ["holdout_check", "COVERAGE_GOAL", "BAND"]
 
 BAND = 0.95
 COVERAGE_GOAL = (0.85, 1.0)
-
-
-def _latent_observed(surface: Any, y: np.ndarray) -> np.ndarray:
-    clip = getattr(surface.spec, "clip", None)
-    if clip is not None:
-        y = np.minimum(y, clip)
-    return surface.to_latent(y)
 
 
 def holdout_check(holdout: pd.DataFrame, res_list, surfaces: Mapping[str, Mapping[str, Any]],
@@ -58,7 +52,7 @@ def holdout_check(holdout: pd.DataFrame, res_list, surfaces: Mapping[str, Mappin
             if not good.any():
                 continue
             mu, sd = s.predict_latent(X[good])
-            obs = _latent_observed(s, y[good])
+            _, obs = prepare_targets(y[good], np.zeros(int(good.sum()), bool), s.spec)  # as the fit saw runs
             lo, hi = mu - z * sd, mu + z * sd
             pred = s.spec.from_latent(mu)
             for k in range(good.sum()):

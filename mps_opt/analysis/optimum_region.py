@@ -37,8 +37,7 @@ def latent_draws(surface: Any, Xq: NDArray[np.float64], draws: int, rng: np.rand
     mean = Ks @ gp.alpha_
     v = cho_solve((gp.L_, True), Ks.T)
     cov = signal(U) - Ks @ v
-    scale = float(np.atleast_1d(gp._y_train_std)[0]) if getattr(gp, "normalize_y", False) else 1.0
-    offset = float(np.atleast_1d(gp._y_train_mean)[0]) if getattr(gp, "normalize_y", False) else 0.0
+    offset, scale = surface.y_mean, surface.y_scale  # the fit's normalize_y constants (Surface keeps them)
     cov = 0.5 * (cov + cov.T)
     w, V = np.linalg.eigh(cov)
     root = V * np.sqrt(np.clip(w, 0.0, None))

@@ -172,8 +172,9 @@ def _binding(ctx: ReportContext) -> str:
     else:
         verdict = ("**The filter does not bind**: every threshold holds on the whole surface, so the optimum "
                    "is the score's best point.")
+    table = binding_table(b)
     return "\n".join(["## Does the filter bind?", "",
-                      frame_table(binding_table(b), list(binding_table(b).columns)), "",
+                      frame_table(table, list(table.columns)), "",
                       "Shares of the runs (measured) and of the surface grid (surface means) that meet every "
                       "threshold, and each threshold alone. " + verdict])
 

@@ -57,13 +57,11 @@ def draw_compression(ctx: ReportContext) -> Figure:
         groups = rows.groupby(c_axis.name) if lines else [(None, rows)]
         for level, grp in groups:
             grp = grp.sort_values(x_axis.name)
-            if "replicate" in grp and grp.duplicated(list(a.study.inputs)).any():
-                ax.plot(grp[x_axis.name], grp["compression_ratio"], ".", ms=2, color="0.6")  # each realisation
-                means = grp.groupby(list(a.study.inputs), as_index=False)["compression_ratio"].mean()
-                grp = means.assign(status="ok").merge(
-                    grp.groupby(list(a.study.inputs), as_index=False)["status"].agg(
-                        lambda s: "ok" if (s == "ok").all() else "diverged"), on=list(a.study.inputs),
-                    suffixes=("_mean", "")).drop(columns="status_mean").sort_values(x_axis.name)
+            if grp.duplicated(list(a.study.inputs)).any():  # replicates: each realisation, and their mean
+                ax.plot(grp[x_axis.name], grp["compression_ratio"], ".", ms=2, color="0.6")
+                grp = grp.groupby(list(a.study.inputs), as_index=False).agg(
+                    compression_ratio=("compression_ratio", "mean"),
+                    status=("status", lambda s: "ok" if (s == "ok").all() else "diverged")).sort_values(x_axis.name)
             colour = cmap(norm(level)) if lines else (
                 "tab:blue" if len(a.study.axes) == 1 else cmap(norm(grp[c_axis.name].to_numpy(float))))
             if lines or len(a.study.axes) == 1:
