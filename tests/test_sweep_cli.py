@@ -132,6 +132,12 @@ def test_rerun_reuses_everything(study_run, rerun):
     assert second["figure_runs"]["computed"] == 0 and second["figure_runs"]["reused"] == 2
     assert {p.name: p.stat().st_mtime_ns for p in (out / "records").glob("*.json")} == rerun["records"]
     assert second["optimum"]["beta"] == pytest.approx(first["optimum"]["beta"])
+    # the resumed study keeps the compute it cost: every design, held-out and figure run, summed
+    held = first["holdout_runs"]["runs_total"]
+    assert first["compute"]["runs"] == first["runs_total"] + held + 2
+    assert second["compute"] == first["compute"]
+    records = [json.loads(p.read_text()) for p in (out / "records").glob("*.json")]
+    assert first["compute"]["run_s"] >= sum(r["timings"]["wall_s"] for r in records) > second["wall_s"] / 10
 
 
 def test_report_refilters_with_a_changed_threshold_without_simulating(study_run, rerun, monkeypatch, tmp_path):

@@ -278,6 +278,7 @@ def _report(camp, designs, store, out: Path, counts, t0) -> dict[str, Any]:
     from mps_opt.report.case_studies import REPORTS
 
     from mps_opt.analysis.study_analysis import USABLE
+    from mps_opt.runs.compute_cost import directory_compute_cost
     from mps_opt.sweep.pipeline import _usable_rows
 
     df = gather(designs, store, SOLVER_VERSION)
@@ -294,7 +295,8 @@ def _report(camp, designs, store, out: Path, counts, t0) -> dict[str, Any]:
     summary.update({"study": camp.name, "kind": "cases", "report": camp.report, "runs_total": len(df),
                     **{k: v for k, v in counts.items()}, "runs_missing": len(df) - usable, "partial": partial,
                     "results_file": str((target / "results.parquet").relative_to(out)),
-                    "wall_s": time.perf_counter() - t0, "solver_version": SOLVER_VERSION})
+                    "wall_s": time.perf_counter() - t0, "solver_version": SOLVER_VERSION,
+                    "compute": directory_compute_cost(store, solver_version=SOLVER_VERSION)})
     (target / "summary.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
     return summary
 

@@ -244,13 +244,22 @@ def _campaign(args) -> int:
     return _print_campaign(summary, out)
 
 
+def cost_text(summary: dict[str, Any]) -> str:
+    """This invocation's wall time, and the runs' compute summed over the directory (resumes included)."""
+    now = f"{summary['wall_s']:.1f} s now"
+    compute = summary.get("compute") or {}
+    if not compute.get("runs"):
+        return now
+    return f"{now}, {compute['run_s'] / 60:.1f} min of run time over its {compute['runs']} runs"
+
+
 def _print_campaign(summary: dict[str, Any], out: Path) -> int:
     """One-line result of a case study; returns the exit status (1 if runs are still missing)."""
     missing = int(summary.get("runs_missing") or 0)
     partial = f"PARTIAL: {missing} of {summary['runs_total']} runs missing; " if missing else ""
     where = (out / summary.get("results_file", "results.parquet")).parent
     print(f"mps_opt.sweep: {partial}{summary['runs_total']} runs ({summary.get('runs_computed', 0)} computed); "
-          f"{summary['wall_s']:.1f} s; report {where / 'report' / 'index.md'}", flush=True)
+          f"{cost_text(summary)}; report {where / 'report' / 'index.md'}", flush=True)
     return 1 if missing else 0
 
 
@@ -328,7 +337,7 @@ def _print_result(summary: dict[str, Any], out: Path) -> int:
     held = (summary.get("holdout") or {}).get("pooled") or {}
     if held.get("n"):
         best += f"; held-out coverage {held['coverage']:.0%} of {held['n']}"
-    print(f"mps_opt.sweep: {partial}{runs}; {best}; {summary['wall_s']:.1f} s; report "
+    print(f"mps_opt.sweep: {partial}{runs}; {best}; {cost_text(summary)}; report "
           f"{out / 'report' / 'index.md'}", flush=True)
     return 1 if summary.get("partial") else 0
 

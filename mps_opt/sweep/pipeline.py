@@ -26,6 +26,7 @@ from mps_opt import SOLVER_VERSION
 from mps_opt.run import run_record
 from mps_opt.analysis.holdout import holdout_check
 from mps_opt.analysis.study_analysis import SURROGATES_NAME, USABLE, Analysis, analyse, save_surrogates
+from mps_opt.runs.compute_cost import directory_compute_cost
 from mps_opt.runs.driver import run_designs
 from mps_opt.runs.executors import SerialExecutor
 from mps_opt.runs.figure_runs import FigureRun, load_figure_run, plan_figure_runs, run_figure_runs
@@ -106,9 +107,11 @@ def _finish(run_dir: Path, counts: Mapping[str, int], figure_counts: Mapping[str
     from mps_opt.report import render_report
 
     fig_metrics, fig_data = _figure_metrics(plan)
+    compute = directory_compute_cost(RunStore(run_dir, create=False), [r.path / "record.json" for r in plan],
+                                     solver_version=SOLVER_VERSION)
     summary = build_summary(analysis, counts, figure_counts, fig_metrics, time.perf_counter() - t0,
                             extra={"solver_version": SOLVER_VERSION, "mode": mode,
-                                   "run_dir": str(run_dir), **outputs})
+                                   "run_dir": str(run_dir), "compute": compute, **outputs})
     render_report(run_dir, analysis, summary, fig_data)
     if analysis.holdout and analysis.holdout["rows"]:
         pd.DataFrame(analysis.holdout["rows"]).to_csv(run_dir / "report" / "holdout.csv", index=False)
