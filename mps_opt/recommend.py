@@ -17,6 +17,45 @@ from pathlib import Path
 import pandas as pd
 
 SHIPPED = "speed_accuracy.csv"
+SHIPPED_STUDY = "speed-accuracy"   # the case study that measured the shipped table
+
+
+def load_cases(path: str | None):
+    """The case study behind a table (its methods' overrides and groups' settings), or None if unknown:
+    the shipped study for the shipped table, ``DIR/config.toml`` for a study directory."""
+    from mps_opt.sweep.campaign import load_campaign
+    from mps_opt.study.definition import StudyError
+
+    if path is None:
+        ref = SHIPPED_STUDY
+    else:
+        p = Path(path)
+        ref = p / "config.toml" if p.is_dir() else p.parent.parent / "config.toml"
+        if not Path(ref).is_file():
+            return None
+    try:
+        return load_campaign(ref)
+    except (StudyError, OSError, ValueError):
+        return None
+
+
+def _value(v) -> str:
+    return str(v).lower() if isinstance(v, bool) else f"{v:g}" if isinstance(v, float) else str(v)
+
+
+def how_to_run(r, cases) -> tuple[str, str] | None:
+    """(the method's parameters, the command that runs this measured case) from the case study, or None."""
+    if cases is None or r["method"] not in cases.methods:
+        return None
+    group = next((g for g in cases.groups if g.name == r["group"]), None)
+    if group is None:
+        return None
+    method = dict(cases.methods[r["method"]])
+    res_key = "scene.dD" if "scene.dD" in group.axes else "scene.dh"
+    fixed = {k: v for k, v in group.set.items() if k != "scene.dim"}
+    cmd = [f"python -m mps_opt.run {group.scene} --dim {int(r['dim'])}", f"--set {res_key}={_value(r['resolution'])}"]
+    cmd += [f"--set {k}={_value(v)}" for k, v in {**fixed, **method}.items()]
+    return ", ".join(f"{k} = {_value(v)}" for k, v in method.items()), " ".join(cmd)
 
 
 def load_table(path: str | None) -> pd.DataFrame:
@@ -77,6 +116,9 @@ def main(argv: list[str] | None = None) -> int:
         print(msg)
         return 1
     print(f"cheapest meeting {best['error_metric']} <= {args.target:g}: {_describe(best)}")
+    how = how_to_run(best, load_cases(args.table))
+    if how is not None:
+        print(f"  parameters: {how[0]}\n  run it: {how[1]}")
     for _, r in meets.iloc[1:1 + args.top].iterrows():
         print(f"  then: {_describe(r)}")
     return 0

@@ -58,3 +58,30 @@ def test_shipped_table_covers_every_method_and_scene():
     assert set(names.values()) | {"kondo_koshizuka"} == set(SOURCE_TERMS)
     assert set(names) | {"kk_optimum", "kk_report", "cmps"} <= set(t["method"])
     assert t.groupby("group")["resolution"].nunique().min() >= 3
+
+
+def test_recommendation_prints_the_parameters_and_a_command_that_resolves_to_the_measured_case(capsys):
+    """Every shipped row's printed command is a valid run config carrying that method's parameters."""
+    import shlex
+
+    from mps_opt.config import resolve
+    from mps_opt.recommend import how_to_run, load_cases
+
+    cases = load_cases(None)
+    table = load_table(None)
+    for _, row in table.iterrows():
+        params, cmd = how_to_run(row, cases)
+        words = shlex.split(cmd)
+        assert words[:4] == ["python", "-m", "mps_opt.run", row["scene"]]
+        sets = dict(w.split("=", 1) for w in words[words.index("--dim") + 2:] if w != "--set")
+        cfg = resolve(row["scene"], {"scene.dim": int(words[words.index("--dim") + 1]), **sets})
+        res = cfg.scene.dD if row["scene"] == "rotating_cylinder" else cfg.scene.dh
+        assert res == pytest.approx(row["resolution"])
+        for key, value in cases.methods[row["method"]].items():
+            section, name = key.split(".")
+            assert str(getattr(getattr(cfg, section), name)).lower() == str(value).lower() or \
+                getattr(getattr(cfg, section), name) == pytest.approx(value)
+            assert key in params
+    assert main(["still_water", "--target", "0.2"]) == 0
+    out = capsys.readouterr().out
+    assert "parameters: source.name = " in out and "run it: python -m mps_opt.run still_water --dim" in out
