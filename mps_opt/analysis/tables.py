@@ -94,11 +94,12 @@ def pareto_runs(df: pd.DataFrame, study: Study, res_list: Sequence[Resolution]) 
             continue
         front = rows[pareto_front(rows, senses)]
         frames.append(front.assign(resolution=res.label))
-    cols = ["resolution", *study.inputs, *senses, "timings.wall_s"]
+    score = study.select.score
+    cols = ["resolution", *study.inputs, *senses, *([score] if score not in senses else []), "timings.wall_s"]
     if not frames:
         return pd.DataFrame(columns=cols)
     table = pd.concat(frames, ignore_index=True)
-    return table[[c for c in cols if c in table.columns]].sort_values(
-        ["resolution", study.select.score if study.select.score in table else study.inputs[0]])
+    table = table[[c for c in cols if c in table.columns]]
+    return table.sort_values(["resolution", score if score in table.columns else study.inputs[0]])
 
 
