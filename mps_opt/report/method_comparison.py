@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 from mps_opt.analysis.replicates import ratio_interval, summarise
 from mps_opt.report.case_studies import _md_table, register_report
@@ -23,9 +24,12 @@ __all__ = ["method_comparison_report", "comparison_table", "DEFAULT_METRICS"]
 DEFAULT_METRICS = ("pressure_std_detrended_pct", "pressure_std_pct", "gradient_error_pct", "max_velocity",
                    "compression_ratio")
 COST = "timings.cpu_s_per_simulated_s"
+ITERATIONS = "timings.ppe_iterations_mean"  # a cost that machine load does not change
+ACCURACY = ("pressure_std_detrended_pct", "gradient_error_pct")  # the speed-accuracy chart's y axes
 _TITLES = {"pressure_std_detrended_pct": "probe std, detrended (% ρgh)", "pressure_std_pct": "probe std, raw (% ρgh)",
            "gradient_error_pct": "gradient error (%)", "max_velocity": "max |u| / √(gh)",
-           "compression_ratio": "volume ratio", COST: "CPU s per simulated s"}
+           "compression_ratio": "volume ratio", COST: "CPU s per simulated s",
+           ITERATIONS: "PPE iterations per step"}
 
 
 def _resolution_column(df: pd.DataFrame) -> str:
@@ -106,9 +110,73 @@ def _figure(table: pd.DataFrame, res_col: str, metrics, methods, path: Path) -> 
         if metric != "compression_ratio":
             ax.set_xscale("log")
         ax.grid(alpha=0.3, axis="x", which="both")
+        if metric != "compression_ratio":
+            _plain_log_ticks(ax.xaxis)
     for ax in flat[len(shown):]:
         ax.set_visible(False)
     flat[0].legend(fontsize=7)
+    return str(save(fig, path).name)
+
+
+def _plain_log_ticks(axis) -> None:
+    """Log-axis ticks at 1, 2, 5 x 10^k labelled as plain numbers (minor labels overlap on short ranges)."""
+    axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+    axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    axis.set_minor_formatter(NullFormatter())
+
+
+def _front(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Indices of the points no other point beats in both cost ``x`` and error ``y`` (both minimised), by x."""
+    order = np.argsort(x, kind="stable")
+    keep, best = [], np.inf
+    for i in order:
+        if np.isfinite(x[i]) and np.isfinite(y[i]) and y[i] < best:
+            keep.append(i)
+            best = y[i]
+    return np.array(keep, dtype=int)
+
+
+def _speed_accuracy_figure(table: pd.DataFrame, res_col: str, methods, path: Path) -> str | None:
+    """Cost against accuracy, one panel per accuracy metric: each method x resolution at its mean with 95 %
+    intervals on both axes (colour: method; marker: resolution), the non-dominated points joined."""
+    shown = [m for m in ACCURACY if m in set(table["metric"])]
+    if COST not in set(table["metric"]) or not shown:
+        return None
+    fig, axes = new_figure(1, len(shown), panel=(5.0, 4.0))
+    markers = "os^Dv<>"
+    resolutions = sorted(table[res_col].unique(), reverse=True)
+    colours = {m: f"C{i % 10}" for i, m in enumerate(methods)}
+    for ax, metric in zip(axes.ravel(), shown):
+        pts = []
+        for k, res in enumerate(resolutions):
+            at = table[np.isclose(table[res_col], res)]
+            for method in methods:
+                c = at[(at["method"] == method) & (at["metric"] == COST)]
+                e = at[(at["method"] == method) & (at["metric"] == metric)]
+                if c.empty or e.empty or not np.isfinite(e["mean"].iloc[0]):
+                    continue
+                c, e = c.iloc[0], e.iloc[0]
+                xerr = [[max(c["mean"] - c["ci_lo"], 0.0)], [max(c["ci_hi"] - c["mean"], 0.0)]]
+                yerr = [[max(e["mean"] - e["ci_lo"], 0.0)], [max(e["ci_hi"] - e["mean"], 0.0)]]
+                ax.errorbar([c["mean"]], [e["mean"]], xerr=np.nan_to_num(xerr), yerr=np.nan_to_num(yerr),
+                            fmt=markers[k % len(markers)], color=colours[method], ms=6, capsize=2, alpha=0.85,
+                            label=method if k == 0 else None)
+                pts.append((c["mean"], e["mean"], f"{method} {res_col} {res:g}"))
+        if pts:
+            x, y = np.array([p[0] for p in pts]), np.array([p[1] for p in pts])
+            front = _front(x, y)
+            ax.plot(x[front], y[front], "k--", lw=1, label="non-dominated (means)")
+        for k, res in enumerate(resolutions):
+            ax.plot([], [], markers[k % len(markers)], color="grey", label=f"{res_col} = {res:g}")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        _plain_log_ticks(ax.xaxis)
+        _plain_log_ticks(ax.yaxis)
+        ax.set_xlabel("CPU s per simulated s (one thread; mean, 95 % interval)")
+        ax.set_ylabel(_TITLES.get(metric, metric))
+        ax.set_title(f"{_TITLES.get(metric, metric)} against cost", fontsize=9)
+        ax.grid(alpha=0.3, which="both")
+    axes.ravel()[-1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
     return str(save(fig, path).name)
 
 
@@ -122,9 +190,11 @@ def method_comparison_report(df: pd.DataFrame, camp, recs: dict, out: Path) -> d
     reference = str(opts.get("reference", methods[0]))
     metrics = tuple(opts.get("metrics", DEFAULT_METRICS))
     res_col = _resolution_column(df)
-    table = comparison_table(df, (*metrics, COST), reference, methods)
+    costs = (COST, ITERATIONS) if ITERATIONS in df else (COST,)
+    table = comparison_table(df, (*metrics, *costs), reference, methods)
     table.to_csv(rep / "comparison.csv", index=False)
     fig = _figure(table, res_col, (*metrics, COST), methods, rep / "comparison.png")
+    chart = _speed_accuracy_figure(table, res_col, methods, rep / "speed_accuracy.png")
     seeds = sorted(int(s) for s in df["seed"].dropna().unique()) if "seed" in df else []
     text = [f"# {camp.name}: named methods, replicated", "", camp.description, "",
             f"Each cell: mean ± standard error [95 % t interval] (n = runs with the metric) over seeds "
@@ -132,9 +202,14 @@ def method_comparison_report(df: pd.DataFrame, camp, recs: dict, out: Path) -> d
             f"mean over the reference's mean, 95 % interval on the log ratio (delta method, Welch degrees of "
             f"freedom).", "",
             _md_table(_wide(table, res_col, metrics, reference)), "",
-            "Cost (CPU s per simulated s, single thread):", "",
-            _md_table(_wide(table[table["metric"] == COST], res_col, (COST,), reference)), "",
+            "Cost (CPU s per simulated s, single thread; PPE iterations per step, which machine load does not "
+            "change):", "",
+            _md_table(_wide(table[table["metric"].isin(costs)], res_col, costs, reference)), "",
             f"![comparison]({fig})", ""]
+    if chart:
+        text += ["Speed against accuracy (dashed: the points no other beats in both cost and error):", "",
+                 f"![speed against accuracy]({chart})", ""]
     (rep / "index.md").write_text("\n".join(text), encoding="utf-8")
     records = table.drop(columns=["text"]).replace({np.nan: None}).to_dict(orient="records")
-    return {"reference": reference, "methods": methods, "seeds": seeds, "table": records, "figures": [fig]}
+    return {"reference": reference, "methods": methods, "seeds": seeds, "table": records,
+            "figures": [fig, *([chart] if chart else [])]}
