@@ -150,6 +150,7 @@ def simulate(cfg: Config, out_dir: str | os.PathLike | None = None) -> RunResult
     writer = RunWriter(out_dir, cfg, scene) if out_dir is not None else None
 
     t_run = time.perf_counter()
+    cpu_run = time.process_time()  # this process's CPU time, all its threads: what machine load does not inflate
     state = initial_state(scene.pos, scene.vel, scene.ptype, setup, scene.p0)
     fluid = scene.ptype == FLUID
     box_lo = np.broadcast_to(np.asarray(scene.bbox_lo, dtype=np.float64), (dim,)).copy()
@@ -207,6 +208,7 @@ def simulate(cfg: Config, out_dir: str | os.PathLike | None = None) -> RunResult
         status, reason = "failed", f"{type(exc).__name__}: {exc}"
         diverged_at = {"step": state.step, "time_s": state.t}
     run_s = time.perf_counter() - t_run
+    cpu_s = time.process_time() - cpu_run
     steps_series = StepSeries(t=np.asarray(step_t), max_speed=np.asarray(step_umax))
     metrics, series = scene.sampler.finish(steps_series) if scene.sampler.rows else ({}, {})
     if status != "ok":
@@ -224,7 +226,11 @@ def simulate(cfg: Config, out_dir: str | os.PathLike | None = None) -> RunResult
                "particles": n_all, "fluid_particles": int(fluid.sum()),
                "us_per_particle_step": run_s / max(steps, 1) / n_all * 1e6,
                "ppe_iterations_mean": ppe_its / max(steps, 1), "simulated_s": state.t,
+               # wall time of the time loop per simulated s (the historical name; it includes machine load)
                "cpu_s_per_simulated_s": run_s / state.t if state.t > 0 else float("nan"),
+               # CPU time of the time loop (process time, every thread summed) and per simulated s
+               "cpu_time_s": cpu_s,
+               "cpu_time_s_per_simulated_s": cpu_s / state.t if state.t > 0 else float("nan"),
                "threads": numba.get_num_threads(), "threads_requested": cfg.run.threads, "stages_s": stages}
     sample_t = np.array([r[0] for r in scene.sampler.rows])
     result = RunResult(status=status, reason=reason, config=cfg, metrics=metrics, timings=timings,

@@ -8,7 +8,7 @@ from mps_opt.runs.store import RunStore
 
 def _record(wall, cpu_rate, simulated, version="v1"):
     return {"status": "ok", "solver_version": version,
-            "timings": {"wall_s": wall, "cpu_s_per_simulated_s": cpu_rate, "simulated_s": simulated}}
+            "timings": {"wall_s": wall, "cpu_time_s": cpu_rate * simulated, "simulated_s": simulated}}
 
 
 def test_sums_wall_and_cpu_seconds():
@@ -20,6 +20,10 @@ def test_missing_or_bad_timings_count_the_run_but_no_seconds():
     cost = compute_cost([{"status": "failed"}, {"timings": {"wall_s": None}},
                          {"timings": {"wall_s": float("nan"), "simulated_s": "x"}}, _record(1.0, 2.0, 0.5)])
     assert cost == {"runs": 4, "run_s": 1.0, "cpu_s": 1.0}
+
+
+def test_a_record_without_cpu_time_counts_its_loop_wall_time():
+    assert compute_cost([{"timings": {"wall_s": 3.0, "run_s": 2.5}}]) == {"runs": 1, "run_s": 3.0, "cpu_s": 2.5}
 
 
 def test_directory_cost_reads_every_record_extra_files_and_filters_the_solver(tmp_path):

@@ -18,7 +18,7 @@ from mps_opt.study.definition import expand, load_study
 
 METRICS = ("max_velocity", "gradient_error_pct", "compression_ratio", "pressure_std_pct",
            "pressure_scatter_pct", "probe_mean_error_pct")
-TIMINGS = ("wall_s", "run_s", "us_per_particle_step", "steps", "particles", "ppe_iterations_mean")
+TIMINGS = ("wall_s", "run_s", "us_per_particle_step", "steps", "particles", "ppe_iterations_mean", "cpu_time_s")
 PNGS = ("fig2_compression_vs_gamma", "fig3_surfaces", "fig4_filter", "fig_p_feasible", "fig_loo",
         "fig5_pressure_profile", "fig6_probe_pressure", "fig_speed_accuracy")
 
@@ -82,6 +82,9 @@ def test_results_parquet(study_run):
     assert sorted(set(df["dh"])) == sorted(study.dh) and set(df["dim"]) == {2}
     assert df["dim"].dtype.kind == "i"
     assert df["timings.wall_s"].gt(0).all()
+    # process CPU time of the loop: positive, and no more than its wall time on the threads it had
+    cpu, wall, threads = df["timings.cpu_time_s"], df["timings.run_s"], df["timings.threads"]
+    assert cpu.gt(0).all() and (cpu <= wall * threads * 1.05 + 0.05).all()
 
 
 def test_summary_fields_and_counts(study_run):
@@ -98,8 +101,7 @@ def test_summary_fields_and_counts(study_run):
     labels = {f"dh={dh:g}" for dh in load_study(E2E_STUDY).dh}
     finest = f"dh={min(load_study(E2E_STUDY).dh):g}"
     assert set(opt["metrics"]) == labels
-    assert set(opt["metrics"][finest]) >= {"max_velocity", "gradient_error_pct", "compression_ratio",
-                                           "pressure_std_pct"}
+    assert set(opt["metrics"][finest]) == set(load_study(E2E_STUDY).surrogate.objectives)  # the fitted surfaces
     assert set(summary["standard"]) == labels
     assert set(summary["standard"][finest]["metrics"]) >= set(METRICS)
     assert set(summary["surface_q2"]) == labels
@@ -225,13 +227,13 @@ def test_predict_at_the_optimum_reads_the_summary_back(study_run, rerun):
 
     out, _, _ = study_run
     o = json.loads((out / "summary.json").read_text())["optimum"]
+    score = load_study(E2E_STUDY).select.score
     got = predict(out, beta=o["beta"], gamma=o["gamma"])
     for res, r in got["resolutions"].items():
         assert r["p_feasible"] == pytest.approx(o["p_feasible_by_resolution"][res], rel=1e-9, abs=1e-12)
-        assert r["objectives"]["pressure_std_pct"]["mean"] == pytest.approx(
-            o["metrics"][res]["pressure_std_pct"]["mean"], rel=1e-9)
+        assert r["objectives"][score]["mean"] == pytest.approx(o["metrics"][res][score]["mean"], rel=1e-9)
     code, stdout, _ = _run(["predict", str(out), f"beta={o['beta']!r}", f"gamma={o['gamma']!r}"])
-    assert code == 0 and "P(feasible)" in stdout and "pressure_std_pct" in stdout
+    assert code == 0 and "P(feasible)" in stdout and score in stdout
     for argv, needle in [(["beta=0.5"], "gamma: missing"), (["beta=0.05", "gamma=0.5"], "outside the study's range"),
                          (["beta=0.5", "gamma=0.5", "delta=1"], "delta: not an input")]:
         code, stdout, stderr = _run(["predict", str(out), *argv])

@@ -122,6 +122,12 @@ def rotating_report(df: pd.DataFrame, camp, recs: dict, out: Path) -> dict[str, 
 # --------------------------------------------------------------------------- speed vs accuracy
 
 
+def _cpu_rate(r) -> float:
+    """A run's CPU s per simulated s: the recorded process time, else the loop's wall time (records before it)."""
+    cpu = r.get("timings.cpu_time_s_per_simulated_s", np.nan)
+    return cpu if pd.notna(cpu) else r.get("timings.cpu_s_per_simulated_s", np.nan)
+
+
 def speed_accuracy_table(df: pd.DataFrame, errors: dict) -> pd.DataFrame:
     """One row per run: scene, group, method, resolution, dim, cost (CPU s per simulated s, us/particle-step),
     error (the scene's chosen metric) and whether the run is on its scene's Pareto front."""
@@ -132,7 +138,8 @@ def speed_accuracy_table(df: pd.DataFrame, errors: dict) -> pd.DataFrame:
         rows.append({"scene": r["scene"], "group": r["group"], "method": r["method"], "resolution": res,
                      "dim": int(r["dim"]), "status": r["status"], "error_metric": metric,
                      "error": r.get(metric, np.nan) if r["status"] == "ok" else np.nan,
-                     "cpu_s_per_simulated_s": r.get("timings.cpu_s_per_simulated_s", np.nan),
+                     # CPU time of the loop where recorded, else (older records) its wall time on one thread
+                     "cpu_s_per_simulated_s": _cpu_rate(r),
                      "us_per_particle_step": r.get("timings.us_per_particle_step", np.nan),
                      "particles": r.get("timings.particles", np.nan)})
     t = pd.DataFrame(rows)

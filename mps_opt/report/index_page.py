@@ -8,6 +8,7 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from mps_opt.report.context import ReportContext
+from mps_opt.report.profile_figures import sampling, sampling_text
 from mps_opt.report.style import display
 from mps_opt.report.tables import fmt, frame_table, md_table, names_text, point_text
 from mps_opt.analysis.binding import binding_table
@@ -47,6 +48,15 @@ def _setup(ctx: ReportContext) -> str:
     ])
 
 
+def _compute_text(s) -> str:
+    """What the study cost to compute, summed over every record in the directory (resumes included)."""
+    c = s.get("compute") or {}
+    if not c.get("runs"):
+        return ""
+    return (f" Compute spent on the study's {c['runs']} runs (design, held-out and figure re-runs, whenever they "
+            f"ran): {c['run_s'] / 60:.1f} min of run time, {c['cpu_s'] / 60:.1f} CPU min in the time loops.")
+
+
 def _runs(ctx: ReportContext) -> str:
     s = ctx.summary
     fr = s.get("figure_runs") or {}
@@ -55,7 +65,7 @@ def _runs(ctx: ReportContext) -> str:
              f"the store, {s.get('runs_missing', 0)} missing; {s['runs_diverged']} diverged, "
              f"{s.get('runs_failed', 0)} failed. Figure re-runs (counted apart): {fr.get('total', 0)} "
              f"({fr.get('computed', 0)} computed, {fr.get('reused', 0)} reused). "
-             f"Wall time {fmt(s.get('wall_s'), 3)} s."]
+             f"This invocation took {fmt(s.get('wall_s'), 3)} s of wall time.{_compute_text(s)}"]
     bad = ctx.analysis.results[ctx.analysis.results["status"] != "ok"]
     if not bad.empty:
         lines += ["", "Runs that did not finish ok:", "",
@@ -128,7 +138,8 @@ def _comparison(ctx: ReportContext) -> str:
         finest = a.finest.label
         names = [n for n in ("standard", "optimum") if n in fig]
         labels = {n: ctx.figure_data[n]["labels"] for n in names}
-        text += ["", f"Figure re-runs at {finest} (measured):", "",
+        how = "; ".join(dict.fromkeys(sampling_text(sampling(ctx.figure_data[n])) for n in names))
+        text += ["", f"Figure re-runs at {finest} (measured; {how}):", "",
                  md_table(["metric", *[f"{n} {point_text(ctx.axes, labels[n], plain=True)}" for n in names]],
                           [[display(m), *[fig[n].get(m) for n in names]] for m in objectives])]
     elif main is not None and a.study.report.figure_runs:

@@ -7,7 +7,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from mps_opt.report.context import FigureSpec, ReportContext
-from mps_opt.report.style import new_figure
+from mps_opt.report.style import axis_label, new_figure
 
 __all__ = ["FIGURES"]
 
@@ -21,6 +21,7 @@ def draw_region(ctx: ReportContext) -> Figure:
     r = ctx.analysis.region
     opt = ctx.analysis.main.optimum
     names = list(r["axes"])
+    labels = {a.name: axis_label(a) for a in ctx.analysis.study.axes}
     fig, axes = new_figure(1, 1, panel=(4.6, 3.8))
     ax = axes[0][0]
     if len(names) == 1:
@@ -28,7 +29,7 @@ def draw_region(ctx: ReportContext) -> Figure:
         ax.plot(x, r["p_best"], "-o", ms=2, lw=1)
         ax.fill_between(x, 0, r["p_best"], where=r["credible"], alpha=0.3, label="95 % credible set")
         ax.axvline(opt[names[0]], color="k", ls="--", lw=0.8, label="point optimum")
-        ax.set_xlabel(names[0])
+        ax.set_xlabel(labels.get(names[0], names[0]))
         ax.set_ylabel("P(best)")
     else:
         x, y = r["axes"][names[0]], r["axes"][names[1]]
@@ -37,8 +38,8 @@ def draw_region(ctx: ReportContext) -> Figure:
         fig.colorbar(pc, ax=ax, label="P(best)")
         ax.contour(X, Y, r["credible"].astype(float), levels=[0.5], colors="tab:cyan", linewidths=1.2)
         ax.plot(opt[names[0]], opt[names[1]], "*", color="tab:green", ms=12, label="point optimum")
-        ax.set_xlabel(names[0])
-        ax.set_ylabel(names[1])
+        ax.set_xlabel(labels.get(names[0], names[0]))
+        ax.set_ylabel(labels.get(names[1], names[1]))
         for k, a in enumerate(ctx.analysis.study.axes[:2]):
             if a.log:
                 (ax.set_xscale if k == 0 else ax.set_yscale)("log")

@@ -1,18 +1,19 @@
 """Figures drawn from the runs table: compression ratio vs the study's last input per resolution (report
-Fig. 2: vs gamma, one line per beta), wall time per run vs each accuracy metric coloured by each input, and
-a per-point comparison of the resolutions (e.g. 2D vs 3D) for studies without surfaces."""
+Fig. 2: vs gamma, one line per beta), compute time per simulated second vs each accuracy metric coloured by
+each input, and a per-point comparison of the resolutions (e.g. 2D vs 3D) for studies without surfaces."""
 
 from __future__ import annotations
+
+from typing import Any
 
 import numpy as np
 from matplotlib import colormaps
 from matplotlib.cm import ScalarMappable
 from matplotlib.colors import LogNorm, Normalize
 from matplotlib.figure import Figure
-from matplotlib.ticker import NullFormatter
 
 from mps_opt.report.context import FigureSpec, ReportContext
-from mps_opt.report.style import display, new_figure
+from mps_opt.report.style import axis_label, display, new_figure, set_value_ticks
 from mps_opt.analysis.select import parse_thresholds
 from mps_opt.analysis.study_analysis import rows_of
 
@@ -21,12 +22,28 @@ __all__ = ["FIGURES"]
 ACCURACY = ("max_velocity", "gradient_error_pct", "compression_ratio", "pressure_std_pct")
 MARKERS = ("o", "s", "^", "D", "v", "P")
 WALL = "timings.wall_s"
+LOOP_RATE = "timings.cpu_s_per_simulated_s"
+"""Seconds of the time loop (setup and kernel compile excluded) per simulated second (mps_opt.run: run_s /
+simulated_s). Despite its name it is timed with time.perf_counter, i.e. on the wall clock."""
+CPU_RATE = "timings.cpu_time_s_per_simulated_s"
+"""CPU seconds of the time loop (process time, every thread summed) per simulated second: load-independent."""
+COST_LABELS = {CPU_RATE: "CPU s per simulated s", LOOP_RATE: "time-loop s per simulated s (wall clock)",
+               WALL: "wall time per run (s)"}
+NEAR = 0.5
+"""Fig. 2 draws the threshold when it lies within this fraction of the data's span outside the data."""
 
 
-def _threshold(ctx: ReportContext, name: str) -> float | None:
-    for t in parse_thresholds(ctx.analysis.thresholds):
-        if t.objective == name:
-            return t.value
+def _threshold(ctx: ReportContext, name: str) -> Any:
+    return next((t for t in parse_thresholds(ctx.analysis.thresholds) if t.objective == name), None)
+
+
+def _cost_column(df) -> str | None:
+    """The per-run cost the speed-accuracy figure plots: the time loop's CPU seconds per simulated second
+    (no setup, no compile, no machine load, and a run that diverged early is not cheap); records written
+    before CPU time was recorded fall back to the loop's wall seconds, then to the wall time per run."""
+    for col in (CPU_RATE, LOOP_RATE, WALL):
+        if col in df.columns and df[col].notna().any():
+            return col
     return None
 
 
@@ -38,12 +55,24 @@ def _norm(axis) -> Normalize:
     return Normalize(lo, hi)
 
 
+def _y_range(lo: float, hi: float, limit: float | None) -> tuple[tuple[float, float], bool]:
+    """Y limits of Fig. 2 around the data [lo, hi] (5 % margin), and whether the threshold ``limit`` is
+    inside or near (NEAR x span) them and so drawn (the limits then include it)."""
+    span = hi - lo if hi > lo else max(abs(hi) * 0.01, 1e-6)
+    near = limit is not None and lo - NEAR * span <= limit <= hi + NEAR * span
+    if near:
+        lo, hi = min(lo, limit), max(hi, limit)
+        span = hi - lo
+    return (lo - 0.05 * span, hi + 0.05 * span), near
+
+
 def draw_compression(ctx: ReportContext) -> Figure:
     """Measured compression ratio vs the last input, one panel per resolution: on a two-input grid one line
-    per level of the first input (Fig. 2: vs gamma, one line per beta), else points coloured by the first."""
+    per level of the first input (Fig. 2: vs gamma, one line per beta), else points coloured by the first.
+    The y axis follows the data; the threshold is drawn only inside or near it, else stated in the legend."""
     a = ctx.analysis
     x_axis, c_axis = a.study.axes[-1], a.study.axes[0]
-    fig, axes = new_figure(1, len(a.resolutions), panel=(4.0, 3.2), sharey=True)
+    fig, axes = new_figure(1, len(a.resolutions), panel=(4.0, 3.3), sharey=True)
     cmap = colormaps["viridis"]
     lines = a.study.is_grid and len(a.study.axes) == 2
     if lines:
@@ -51,9 +80,11 @@ def draw_compression(ctx: ReportContext) -> Figure:
         norm = Normalize(min(levels), max(levels) if max(levels) > min(levels) else min(levels) + 1)
     else:
         norm = _norm(c_axis)
-    limit = _threshold(ctx, "compression_ratio")
+    t = _threshold(ctx, "compression_ratio")
+    shown = []
     for ax, res in zip(axes[0], a.resolutions):
         rows = rows_of(a.results, res)
+        shown.append(rows["compression_ratio"].to_numpy(float))
         groups = rows.groupby(c_axis.name) if lines else [(None, rows)]
         for level, grp in groups:
             grp = grp.sort_values(x_axis.name)
@@ -70,25 +101,41 @@ def draw_compression(ctx: ReportContext) -> Figure:
                 ax.scatter(grp[x_axis.name], grp["compression_ratio"], c=colour, s=14)
             bad = grp[grp["status"] != "ok"]
             ax.plot(bad[x_axis.name], bad["compression_ratio"], "rx", ms=7, ls="none")
-        if limit is not None:
-            ax.axhline(limit, color="black", ls="--", lw=0.8, label=f"threshold {limit:g}")
-            ax.legend(fontsize=7)
-        ax.set_xlabel(x_axis.name)
+        ax.set_xlabel(axis_label(x_axis))
         if x_axis.log:
             ax.set_xscale("log")
         ax.set_title(res.label, fontsize=9)
+    values = np.concatenate(shown) if shown else np.array([])
+    values = values[np.isfinite(values)]
+    if len(values):
+        ylim, near = _y_range(float(values.min()), float(values.max()), t.value if t is not None else None)
+        axes[0, 0].set_ylim(*ylim)  # shared by every panel
+    else:
+        near = t is not None
+    if t is not None:
+        for ax in axes[0]:
+            if near:
+                ax.axhline(t.value, color="black", ls="--", lw=0.9, label=f"threshold {t.op} {t.value:g}")
+            else:
+                side = "below" if t.value < axes[0, 0].get_ylim()[0] else "above"
+                ax.plot([], [], ls="none", label=f"threshold {t.op} {t.value:g}: {side} the axis")
+            ax.legend(fontsize=7, loc="best")
     axes[0, 0].set_ylabel(display("compression_ratio"))
     if len(a.study.axes) > 1:
-        fig.colorbar(ScalarMappable(norm, cmap), ax=axes[0, -1], label=c_axis.name)
+        fig.colorbar(ScalarMappable(norm, cmap), ax=axes[0, -1], label=axis_label(c_axis))
     return fig
 
 
 def draw_speed_accuracy(ctx: ReportContext) -> Figure:
-    """Wall time per run (s) vs each accuracy metric; one row per input, coloured by it."""
+    """Time-loop seconds per simulated second (else wall time per run) vs each accuracy metric; one row per
+    input, coloured by it."""
     a = ctx.analysis
     metrics = [m for m in ACCURACY if m in a.results.columns]
+    cost = _cost_column(a.results)
     fig, axes = new_figure(len(a.study.axes), len(metrics), panel=(3.4, 3.0))
     logs = {n: o.log for n, o in a.study.surrogate.objectives.items()}
+    costs = a.results[cost].replace([np.inf, -np.inf], np.nan).dropna()
+    log_cost = len(costs) and costs.min() > 0 and costs.max() > 10 * costs.min()
     for i, axis in enumerate(a.study.axes):
         colour_by = axis.name
         sc = None
@@ -96,18 +143,21 @@ def draw_speed_accuracy(ctx: ReportContext) -> Figure:
             ax = axes[i, j]
             for marker, res in zip(MARKERS, a.resolutions):
                 rows = rows_of(a.results, res)
-                sc = ax.scatter(rows[name], rows[WALL], c=rows[colour_by], cmap="viridis", norm=_norm(axis),
+                sc = ax.scatter(rows[name], rows[cost], c=rows[colour_by], cmap="viridis", norm=_norm(axis),
                                 marker=marker, s=18, edgecolors="none", label=res.label)
             values = a.results[name].replace([np.inf, -np.inf], np.nan).dropna()
             if logs.get(name) and len(values) and values.min() > 0 and values.max() > 10 * values.min():
-                ax.set_xscale("log")  # only over more than a decade, so the axis keeps labelled ticks
-                ax.xaxis.set_minor_formatter(NullFormatter())
+                ax.set_xscale("log")  # only over more than a decade; ticks labelled in the metric's units
+                set_value_ticks(ax.xaxis, float(values.min()), float(values.max()), True)
+            if log_cost:
+                ax.set_yscale("log")
+                set_value_ticks(ax.yaxis, float(costs.min()), float(costs.max()), True)
             ax.set_xlabel(display(name), fontsize=8)
-            ax.set_ylabel("wall time per run, s", fontsize=8)
+            ax.set_ylabel(COST_LABELS[cost], fontsize=8)
             if j == 0:
                 ax.legend(fontsize=7)
         if sc is not None:
-            fig.colorbar(sc, ax=axes[i, -1], label=colour_by)
+            fig.colorbar(sc, ax=axes[i, -1], label=axis_label(axis))
     return fig
 
 
@@ -127,9 +177,9 @@ def draw_resolution_comparison(ctx: ReportContext) -> Figure:
             ax.bar(x + (k - (len(a.resolutions) - 1) / 2) * width, values, width, label=res.label)
         ax.set_xticks(x, ["(" + ", ".join(f"{v:g}" for v in p) + ")" for p in points], rotation=30, fontsize=7)
         ax.set_title(display(name), fontsize=9)
-        limit = _threshold(ctx, name)
-        if limit is not None:
-            ax.axhline(limit, color="black", ls="--", lw=0.8)
+        t = _threshold(ctx, name)
+        if t is not None:
+            ax.axhline(t.value, color="black", ls="--", lw=0.8)
     axes[0, 0].legend(fontsize=7)
     return fig
 
@@ -152,7 +202,23 @@ def _compression_caption(ctx: ReportContext) -> str:
     by = (f"one line per {axes[0].name} (colour)" if ctx.analysis.study.is_grid and len(axes) == 2 else
           f"colour: {axes[0].name}" if len(axes) > 1 else "one line per resolution")
     return (f"Measured compression ratio (mean surface height in the window / initial) of every run against "
-            f"{axes[-1].name}, {by}; red crosses: diverged; dashed: threshold.")
+            f"{axes[-1].name}, {by}; red crosses: diverged. The y axis follows the data; dashed: the threshold, "
+            "drawn when it lies inside or near that range (otherwise the legend says on which side of the axis "
+            "it is).")
+
+
+def _speed_caption(ctx: ReportContext) -> str:
+    cost = _cost_column(ctx.analysis.results)
+    what = {CPU_RATE: "CPU seconds of each run's time loop (process time, all threads; kernel compile and "
+                      "scene setup excluded) per simulated second",
+            LOOP_RATE: "Seconds of each run's time loop (kernel compile and scene setup excluded) per simulated "
+                       "second (record field timings.cpu_s_per_simulated_s)"}.get(cost, "Wall time per run")
+    note = {CPU_RATE: " CPU time does not grow with machine load.",
+            LOOP_RATE: " These records predate the CPU-time field: this one is timed on the wall clock, so on a "
+                       "loaded machine it still includes time spent waiting for a core."}.get(
+        cost, " Wall time includes machine load.")
+    return (f"{what} against each accuracy metric; marker: resolution; colour: one row per input "
+            f"({', '.join(ctx.analysis.study.inputs)}).{note}")
 
 
 FIGURES: tuple[FigureSpec, ...] = (
@@ -164,8 +230,6 @@ FIGURES: tuple[FigureSpec, ...] = (
                lambda c: (f"Measured metrics of each ({', '.join(c.analysis.study.inputs)}) point, one bar per "
                           "resolution."),
                lambda c: _has_runs(c) and not _sampled(c), draw_resolution_comparison),
-    FigureSpec("fig_speed_accuracy", "Speed vs accuracy",
-               lambda c: ("Wall time per run against each accuracy metric; marker: resolution; colour: one row "
-                          f"per input ({', '.join(c.analysis.study.inputs)}). max_velocity in units of sqrt(g h)."),
-               lambda c: _has_runs(c) and WALL in c.analysis.results.columns, draw_speed_accuracy),
+    FigureSpec("fig_speed_accuracy", "Speed vs accuracy", _speed_caption,
+               lambda c: _has_runs(c) and _cost_column(c.analysis.results) is not None, draw_speed_accuracy),
 )

@@ -13,8 +13,8 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from mps_opt.report.context import FigureSpec, ReportContext
-from mps_opt.report.style import display, label_axes, new_figure
-from mps_opt.report.surface_figures import FEASIBLE_CMAP, P_LEVELS
+from mps_opt.report.style import display, label_axes, new_figure, optimum_marker
+from mps_opt.report.surface_figures import FEASIBLE_CMAP, P_LEVELS, draw_field, threshold_note, weak_surface
 from mps_opt.analysis.select import Grid, grid_points, parse_thresholds
 from mps_opt.analysis.study_analysis import filter_surfaces, rows_of
 
@@ -160,10 +160,8 @@ def _slice_title(ctx: ReportContext, i: int, j: int) -> str:
     return ", ".join(f"{a.name} = {a.fmt(opt[a.name])}" for a in others)
 
 
-def _optimum_mark(ax, optimum: Mapping[str, Any], xa: Any, ya: Any, edge: str = "black") -> None:
-    face = "white" if optimum.get("feasible") else "none"
-    ax.plot([optimum[xa.name]], [optimum[ya.name]], marker="o", ms=8, mfc=face, mec=edge, mew=1.6, ls="none",
-            zorder=5, clip_on=False)
+def _optimum_mark(ax, optimum: Mapping[str, Any], xa: Any, ya: Any) -> None:
+    optimum_marker(ax, optimum[xa.name], optimum[ya.name], bool(optimum.get("feasible")))
 
 
 def draw_slices(ctx: ReportContext) -> Figure:
@@ -172,7 +170,7 @@ def draw_slices(ctx: ReportContext) -> Figure:
     objectives = _objectives(ctx)
     pairs = axis_pairs(ctx.n_inputs)
     rows = [(res, name) for res in main.surfaces for name in objectives]
-    fig, axes = new_figure(len(rows), len(pairs), panel=(3.0, 2.6))
+    fig, axes = new_figure(len(rows), len(pairs), panel=(3.3, 2.9))
     grids = {p: slice_grid(ctx.axes, main.optimum, *p) for p in pairs}
     for r, (res, name) in enumerate(rows):
         s = main.surfaces[res].get(name)
@@ -184,17 +182,16 @@ def draw_slices(ctx: ReportContext) -> Figure:
                 continue
             grid = grids[(i, j)]
             z = s.predict(grid_points(grid))[0].reshape(grid[0].shape)
-            shown = np.log10(np.maximum(z, 1e-12)) if s.spec.log else z
-            cs = ax.contourf(grid[i], grid[j], shown, levels=16, cmap="viridis")
-            fig.colorbar(cs, ax=ax, shrink=0.85, label=("log10 " if s.spec.log else "") + name)
+            draw_field(fig, ax, grid[i], grid[j], z, name, s.spec.log, weak_surface(s))
             t = _threshold(ctx, name)
             if t is not None and np.nanmin(z) < t.value < np.nanmax(z):
-                ax.contour(grid[i], grid[j], z, levels=[t.value], colors=["tab:red"], linestyles="--",
-                           linewidths=1.0)
+                ax.contour(grid[i], grid[j], z, levels=[t.value], colors=["red"], linestyles="--",
+                           linewidths=1.6, zorder=4)
             xa, ya = ctx.axes[i], ctx.axes[j]
             ax.plot(runs[xa.name], runs[ya.name], ".", color="0.85", ms=2)
             _optimum_mark(ax, main.optimum, xa, ya)
-            label_axes(ax, f"{res} {name}\n{_slice_title(ctx, i, j)}", axes=(xa, ya))
+            note = f"\n{threshold_note(t, z)}" if t is not None else ""
+            label_axes(ax, f"{res}: {display(name)}\n{_slice_title(ctx, i, j)}{note}", axes=(xa, ya))
     return fig
 
 
@@ -220,7 +217,7 @@ def draw_profiles(ctx: ReportContext) -> Figure:
             if t is not None:
                 ax.axhline(t.value, color="tab:red", ls="--", lw=0.9)
             _vline(ax, ctx, axis, main.optimum)
-            ax.set_ylabel(name, fontsize=8)
+            ax.set_ylabel(display(name), fontsize=8)
             label_axes(ax, None, axes=(axis,))
             if r == 0 and c == 0:
                 ax.legend(fontsize=6)
@@ -264,9 +261,13 @@ def draw_slice_p(ctx: ReportContext) -> Figure:
         p = np.min(np.stack(list(filters[(i, j)]["p"].values())), axis=0)
         cs = ax.contourf(grid[i], grid[j], p, levels=np.linspace(0, 1, 21), cmap="magma", vmin=0, vmax=1)
         if np.nanmax(p) > min(P_LEVELS) and np.nanmin(p) < max(P_LEVELS):
-            ax.contour(grid[i], grid[j], p, levels=list(P_LEVELS), colors=["white", "cyan", "lime"], linewidths=1.0)
+            lines = ax.contour(grid[i], grid[j], p, levels=list(P_LEVELS), colors=["white", "cyan", "lime"],
+                               linewidths=1.4)
+            for text in ax.clabel(lines, fmt="%.2f", fontsize=9, inline=True):
+                text.set_color("black")
+                text.set_bbox(dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.8))
         fig.colorbar(cs, ax=ax, label="P(feasible)", shrink=0.85)
-        _optimum_mark(ax, main.optimum, ctx.axes[i], ctx.axes[j], edge="white")
+        _optimum_mark(ax, main.optimum, ctx.axes[i], ctx.axes[j])
         label_axes(ax, f"min over dh\n{_slice_title(ctx, i, j)}", axes=(ctx.axes[i], ctx.axes[j]))
     return fig
 
@@ -291,8 +292,11 @@ FIGURES: tuple[FigureSpec, ...] = (
     FigureSpec("fig3_slices", "Response surfaces on 2D slices through the optimum (report Fig. 3)",
                lambda c: ("Kriging mean per resolution and objective (primary policy "
                           f"'{c.analysis.primary}') over each pair of inputs, the others held at the optimum "
-                          "(panel titles); dashed: threshold; grey dots: all runs projected onto the slice; "
-                          "circle: optimum (open = not feasible)."),
+                          "(panel titles), coloured in the objective's own units (log colour scale for the "
+                          "objectives fitted on log scale); red dashed: the threshold contour where it crosses the "
+                          "slice (the title says otherwise whether it is met everywhere or nowhere); grey hatched: "
+                          "noise-dominated or poorly predicted surfaces; grey dots: all runs projected onto the "
+                          "slice; white ring: optimum (filled = feasible)."),
                lambda c: _has(c, (3, 4)), draw_slices),
     FigureSpec("fig_profiles", "Profiles through the optimum",
                lambda c: (f"Kriging mean and +-{BAND:g} std band along each input, the others at the optimum, "
@@ -305,6 +309,6 @@ FIGURES: tuple[FigureSpec, ...] = (
                lambda c: _has(c, (3, 4)), draw_slice_filter),
     FigureSpec("fig_p_feasible_slices", "P(feasible) on the slices",
                lambda c: ("Minimum over resolutions of P(feasible) on each slice through the optimum (primary "
-                          "policy); contours at 0.05, 0.5 and 0.95."),
+                          "policy); labelled contours at 0.05, 0.5 and 0.95; white ring: optimum."),
                lambda c: _has(c, (3, 4)), draw_slice_p),
 )

@@ -25,13 +25,15 @@ def _seconds(value: Any) -> float:
 
 def compute_cost(records: Iterable[Mapping[str, Any]]) -> dict[str, float | int]:
     """Sum of the records' ``timings``: ``runs``, ``run_s`` (each run's wall time, compile included, s)
-    and ``cpu_s`` (CPU s per simulated s × simulated s, i.e. the thread-seconds the runs used)."""
+    and ``cpu_s`` (the time loops' CPU time, every thread; a record from before that field counts its
+    loop's wall time ``run_s`` instead)."""
     runs, run_s, cpu_s = 0, 0.0, 0.0
     for rec in records:
         timings = rec.get("timings") or {}
         runs += 1
         run_s += _seconds(timings.get("wall_s"))
-        cpu_s += _seconds(timings.get("cpu_s_per_simulated_s")) * _seconds(timings.get("simulated_s"))
+        cpu = timings.get("cpu_time_s")
+        cpu_s += _seconds(cpu) if cpu is not None else _seconds(timings.get("run_s"))
     return {"runs": runs, "run_s": run_s, "cpu_s": cpu_s}
 
 

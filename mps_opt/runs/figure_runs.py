@@ -3,7 +3,9 @@ beta = gamma = 1; none if they lie outside the study's ranges) and the chosen op
 resolution, written as full run directories (record.json, timeseries.csv, VTU snapshots) under
 ``<run dir>/figure-runs/<name>-<key>/`` for the pressure-profile and probe time-series figures.
 
-A figure run whose record.json exists is reused; these runs are counted apart from the design runs.
+A figure run whose record.json exists is reused; these runs are counted apart from the design runs. Figure
+runs sample their metrics after every time step (FIGURE_SAMPLE_INTERVAL), so the probe pressure series of the
+Fig. 6 re-runs is not aliased by the design runs' sampling interval (0.01 s at h = 0.1 m, several time steps).
 """
 
 from __future__ import annotations
@@ -24,13 +26,16 @@ from mps_opt.runs.store import run_key
 from mps_opt.study.definition import Study, run_config
 
 __all__ = ["FIGURE_DIR", "FigureRun", "plan_figure_runs", "run_figure_runs", "figure_run",
-           "load_figure_run", "OPTIMUM_DECIMALS"]
+           "load_figure_run", "OPTIMUM_DECIMALS", "FIGURE_SAMPLE_INTERVAL"]
 
 FIGURE_DIR = "figure-runs"
 log = logging.getLogger(__name__)
 OPTIMUM_DECIMALS = 3
 """The optimum is re-run rounded to this many decimals per unit of each axis' domain width, e.g. (beta, gamma)
 to 0.001 (the grid step is ~0.01); on a log axis to 4 significant digits (Axis.round)."""
+FIGURE_SAMPLE_INTERVAL = 1e-6
+"""run.sample_interval (s) of the figure runs: below any time step, and the run loop samples at most once a step,
+so they are sampled after every time step."""
 
 
 @dataclass(frozen=True)
@@ -50,7 +55,8 @@ class FigureRun:
 
 def plan_figure_runs(study: Study, run_dir: Path, optimum: Mapping[str, Any] | None,
                      finest: tuple[int, float], solver_version: str) -> list[FigureRun]:
-    """The standard point (if the study has one) and (if any) the optimum at the finest (dim, dh)."""
+    """The standard point (if the study has one) and (if any) the optimum at the finest (dim, dh), both sampled
+    after every time step (FIGURE_SAMPLE_INTERVAL)."""
     dim, dh = finest
     points = []
     if study.standard is not None:
@@ -60,6 +66,7 @@ def plan_figure_runs(study: Study, run_dir: Path, optimum: Mapping[str, Any] | N
     plan = []
     for name, point in points:
         cfg = run_config(study, point, dh, dim if study.dims is not None else None)
+        cfg["run"] = {**cfg["run"], "sample_interval": FIGURE_SAMPLE_INTERVAL}
         key = run_key(cfg, solver_version)
         plan.append(FigureRun(name, {**point, "dh": dh, "dim": dim}, cfg, run_dir / FIGURE_DIR / f"{name}-{key}"))
     return plan

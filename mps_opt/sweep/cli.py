@@ -250,7 +250,9 @@ def cost_text(summary: dict[str, Any]) -> str:
     compute = summary.get("compute") or {}
     if not compute.get("runs"):
         return now
-    return f"{now}, {compute['run_s'] / 60:.1f} min of run time over its {compute['runs']} runs"
+    spent = compute["run_s"]
+    spent = f"{spent:.0f} s" if spent < 120 else f"{spent / 60:.1f} min"
+    return f"{now}, {spent} of run time over its {compute['runs']} runs"
 
 
 def _print_campaign(summary: dict[str, Any], out: Path) -> int:
