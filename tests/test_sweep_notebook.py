@@ -26,7 +26,7 @@ def _execute(out: Path, monkeypatch, tmp_path: Path) -> None:
                    resources={"metadata": {"path": str(tmp_path)}}).execute()
     outputs = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])]
     text = "".join(o.get("text", "") for o in outputs)
-    assert "relaxed" in text and str(out) in text
+    assert "changed" in text and str(out) in text
     assert (out / "notebook" / "refilter.png").is_file() and (out / "notebook" / "score_surface.png").is_file()
     # the figures are in the saved notebook itself, not only in files
     inline = [o for o in outputs if "image/png" in o.get("data", {})]
