@@ -80,3 +80,25 @@ def test_run_cli_takes_a_method_and_the_record_names_it(tmp_path):
                  "--json", str(out)]) == 0
     rec = json.loads(out.read_text())
     assert rec["method"] == "standard_public" and rec["config"]["source"]["relaxation"] == 0.2
+
+
+TUNED = {"standard_tuned": "tune-standard", "kk_nogain_tuned": "tune-kk-nogain", "kk_gain_tuned": "tune-kk-gain",
+         "tanaka_masunaga_tuned": "tune-tanaka-masunaga", "hs_tuned": "tune-hs", "ecs_tuned": "tune-ecs"}
+
+
+@pytest.mark.parametrize("name,study", sorted(TUNED.items()))
+def test_tuned_methods_are_their_tuning_study_optimum(name, study):
+    """Each tuned method is the optimum its tuning study measured (summary shipped in docs/figures/tune/), to the
+    3 significant figures the registry keeps; its source and gain are the study's."""
+    import json
+    from pathlib import Path
+
+    from mps_opt.study.definition import load_study
+
+    summary = json.loads((Path(__file__).resolve().parents[1] / "docs" / "figures" / "tune" /
+                          f"{study}.summary.json").read_text())
+    method = METHODS[name]
+    assert method.role == "tuned" and method.source == summary["source_name"]
+    for axis in summary["inputs"]:
+        assert method.values[axis["key"]] == pytest.approx(summary["optimum"][axis["name"]], rel=5e-3)
+    assert method.values["kernel.consistent_ppe"] == load_study(study).set["kernel.consistent_ppe"]
