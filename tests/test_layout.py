@@ -21,6 +21,7 @@ FLOORS = (
     # a resolved config needs the scene registry (scene defaults, checks): config sits on the scenes' floor
     ("mps_opt.scenes", "mps_opt.config", "mps_opt.methods", "mps_opt.budget", "mps_opt.io", "mps_opt.metrics",
      "mps_opt.analytic"),
+    ("mps_opt.geometry",),  # solids, STL import, lattice walls: a pure library under the scenes, over the kernel
     ("mps_opt.kernel", "mps_opt.space", "mps_opt.data", "mps_opt"),
 )
 
