@@ -27,8 +27,11 @@ def test_recorded_study_answer_is_unchanged(name):
 @pytest.mark.parametrize("name,shipped", [("golden-smoke", "smoke"), ("golden-paper-fake", "paper")])
 def test_shipped_study_is_the_recorded_one(name, shipped):
     """The shipped study file still parses to the study the golden answer was made with ([validate], the
-    held-out points added later, is run and analysed apart from the design and does not enter the answer)."""
+    held-out points added later, is run and analysed apart from the design, and the description is prose: neither
+    enters the answer)."""
     import dataclasses
 
     recorded = load_study(DATA / name / "config.toml")
-    assert dataclasses.replace(load_study(shipped), validate=recorded.validate) == recorded
+    shipped_study = dataclasses.replace(load_study(shipped), validate=recorded.validate,
+                                        description=recorded.description)
+    assert shipped_study == recorded
