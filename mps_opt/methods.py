@@ -112,38 +112,34 @@ register_method(Method(
 # thresholds; values to 3 significant figures). Each optimum is a point in a region that the data cannot split
 # (the study's 95 % credible set of the best point, in its report); studies/methods-tuned.toml replicates them.
 _TUNED = "this project's tuning study studies/{}.toml (2026-12-16); 95 % region of the best point: {}"
-
-register_method(Method(
-    "standard_tuned", "standard",
-    {"source.relaxation": 0.183, "source.compressibility": 1.0e-9, "kernel.re_laplacian": 2.87,
-     "kernel.consistent_ppe": False},
-    "Standard MPS tuned over relaxation x compressibility x Laplacian radius: close to the public codes' "
-    "relaxation 0.2 / 0.45e-9 1/Pa.",
-    _TUNED.format("tune-standard", "28 % of the domain; compressibility 1e-11-1e-8 1/Pa makes no measurable difference"),
-    role="tuned"))
-register_method(Method(
-    "kk_nogain_tuned", "kondo_koshizuka",
-    {"source.beta": 0.81, "source.gamma": 0.588, "kernel.re_laplacian": 2.1, "kernel.consistent_ppe": False},
-    "Kondo-Koshizuka as published (no projection gain) tuned over beta x gamma x Laplacian radius.",
-    _TUNED.format("tune-kk-nogain", "8 % of the domain"), role="tuned"))
-register_method(Method(
-    "kk_gain_tuned", "kondo_koshizuka",
-    {"source.beta": 0.588, "source.gamma": 0.177, "kernel.re_laplacian": 2.83, "kernel.consistent_ppe": True},
-    "Kondo-Koshizuka with the projection gain tuned over beta x gamma x Laplacian radius: next to the report's "
-    "(0.64, 0.15).",
-    _TUNED.format("tune-kk-gain", "20 % of the domain"), role="tuned"))
-register_method(Method(
-    "tanaka_masunaga_tuned", "tanaka_masunaga",
-    {"source.gamma": 0.108, "kernel.re_laplacian": 3.09, "kernel.consistent_ppe": False},
-    "Tanaka-Masunaga tuned over gamma x Laplacian radius.",
-    _TUNED.format("tune-tanaka-masunaga", "gamma <= 0.15 at any radius, 16 % of the domain"), role="tuned"))
-register_method(Method(
-    "hs_tuned", "khayyer_gotoh_hs",
-    {"source.gamma": 0.09, "kernel.re_laplacian": 2.42, "kernel.consistent_ppe": False},
-    "Khayyer-Gotoh higher-order source with the density-error term, tuned over gamma x Laplacian radius.",
-    _TUNED.format("tune-hs", "gamma 0.064-0.5, 13 % of the domain"), role="tuned"))
-register_method(Method(
-    "ecs_tuned", "khayyer_gotoh_ecs",
-    {"source.gamma": 0.035, "kernel.re_laplacian": 2.13, "kernel.consistent_ppe": False},
-    "Khayyer-Gotoh ECS tuned over gamma x Laplacian radius.",
-    _TUNED.format("tune-ecs", "7 % of the domain"), role="tuned"))
+_TUNED_OPTIMA = (  # name, source, values, what it is, tuning study, its 95 % region
+    ("standard_tuned", "standard",
+     {"source.relaxation": 0.183, "source.compressibility": 1.0e-9, "kernel.re_laplacian": 2.87,
+      "kernel.consistent_ppe": False},
+     "Standard MPS tuned over relaxation x compressibility x Laplacian radius: close to the public codes' "
+     "relaxation 0.2 / 0.45e-9 1/Pa.",
+     "tune-standard", "28 % of the domain; compressibility 1e-11-1e-8 1/Pa makes no measurable difference"),
+    ("kk_nogain_tuned", "kondo_koshizuka",
+     {"source.beta": 0.81, "source.gamma": 0.588, "kernel.re_laplacian": 2.1, "kernel.consistent_ppe": False},
+     "Kondo-Koshizuka as published (no projection gain) tuned over beta x gamma x Laplacian radius.",
+     "tune-kk-nogain", "8 % of the domain"),
+    ("kk_gain_tuned", "kondo_koshizuka",
+     {"source.beta": 0.588, "source.gamma": 0.177, "kernel.re_laplacian": 2.83, "kernel.consistent_ppe": True},
+     "Kondo-Koshizuka with the projection gain tuned over beta x gamma x Laplacian radius: next to the "
+     "report's (0.64, 0.15).",
+     "tune-kk-gain", "20 % of the domain"),
+    ("tanaka_masunaga_tuned", "tanaka_masunaga",
+     {"source.gamma": 0.108, "kernel.re_laplacian": 3.09, "kernel.consistent_ppe": False},
+     "Tanaka-Masunaga tuned over gamma x Laplacian radius.",
+     "tune-tanaka-masunaga", "gamma <= 0.15 at any radius, 16 % of the domain"),
+    ("hs_tuned", "khayyer_gotoh_hs",
+     {"source.gamma": 0.09, "kernel.re_laplacian": 2.42, "kernel.consistent_ppe": False},
+     "Khayyer-Gotoh higher-order source with the density-error term, tuned over gamma x Laplacian radius.",
+     "tune-hs", "gamma 0.064-0.5, 13 % of the domain"),
+    ("ecs_tuned", "khayyer_gotoh_ecs",
+     {"source.gamma": 0.035, "kernel.re_laplacian": 2.13, "kernel.consistent_ppe": False},
+     "Khayyer-Gotoh ECS tuned over gamma x Laplacian radius.",
+     "tune-ecs", "7 % of the domain"),
+)
+for _name, _source, _values, _doc, _study, _region in _TUNED_OPTIMA:
+    register_method(Method(_name, _source, _values, _doc, _TUNED.format(_study, _region), role="tuned"))

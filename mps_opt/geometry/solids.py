@@ -392,37 +392,34 @@ def _operands(owner: str, solids) -> tuple:
 
 
 @dataclass(frozen=True, init=False)
-class Union(Solid):
-    """Everything inside any operand: min of the distances (exact outside, a bound inside near seams)."""
+class _Combination(Solid):
+    """Several solids of one dimension combined by a reduction of their distances (``_reduce``)."""
 
     solids: tuple = field(default=())
 
     def __init__(self, *solids: Solid):
-        object.__setattr__(self, "solids", _operands("Union", solids))
+        object.__setattr__(self, "solids", _operands(type(self).__name__, solids))
 
     @property
     def dim(self) -> int:
         return self.solids[0].dim
 
     def distance(self, points) -> np.ndarray:
-        return np.min([s.distance(points) for s in self.solids], axis=0)
+        return self._reduce([s.distance(points) for s in self.solids], axis=0)
 
 
 @dataclass(frozen=True, init=False)
-class Intersection(Solid):
+class Union(_Combination):
+    """Everything inside any operand: min of the distances (exact outside, a bound inside near seams)."""
+
+    _reduce = staticmethod(np.min)
+
+
+@dataclass(frozen=True, init=False)
+class Intersection(_Combination):
     """Everything inside every operand: max of the distances (exact inside away from edges, a bound outside)."""
 
-    solids: tuple = field(default=())
-
-    def __init__(self, *solids: Solid):
-        object.__setattr__(self, "solids", _operands("Intersection", solids))
-
-    @property
-    def dim(self) -> int:
-        return self.solids[0].dim
-
-    def distance(self, points) -> np.ndarray:
-        return np.max([s.distance(points) for s in self.solids], axis=0)
+    _reduce = staticmethod(np.max)
 
 
 @dataclass(frozen=True, init=False)
