@@ -20,21 +20,30 @@ from mps_opt.run import simulate
 from common import scene_overrides
 
 
-def one(dim: int, dh: float, steps: int, threads: int, extra: dict) -> dict:
-    probe = resolve("still_water", {"scene.dim": dim, "scene.dh": dh, **extra})
-    from mps_opt.scenes import SCENES
+def _timings(r, **labels) -> dict:
+    t = r.timings
+    return {**labels, "status": r.status, "particles": t["particles"], "fluid": t["fluid_particles"],
+            "steps": t["steps"], "us": t["us_per_particle_step"], "ppe_its": t["ppe_iterations_mean"],
+            # the time loop's process CPU time per simulated second (all threads summed)
+            "cpu_per_sim_s": t.get("cpu_time_s_per_simulated_s", t["cpu_s_per_simulated_s"]),
+            "stages_us": {k: v / t["steps"] / t["particles"] * 1e6 for k, v in t["stages_s"].items()}}
 
+
+def one(dim: int, dh: float, steps: int, threads: int, extra: dict) -> dict:
+    """2D/3D still water for `steps` steps at the scene's Courant step."""
+    probe = resolve("still_water", {"scene.dim": dim, "scene.dh": dh, **extra})
     l0 = dh * probe.scene.height
     dt = probe.run.courant * l0 / np.sqrt(probe.fluid.gravity * probe.scene.height)
     cfg = resolve("still_water", {"scene.dim": dim, "scene.dh": dh, "run.end_time": steps * dt * 0.999999,
                                   "run.threads": threads, **extra})
-    del SCENES
-    r = simulate(cfg)
-    t = r.timings
-    return {"dim": dim, "dh": dh, "threads": threads, "status": r.status, "particles": t["particles"],
-            "fluid": t["fluid_particles"], "steps": t["steps"], "us": t["us_per_particle_step"],
-            "ppe_its": t["ppe_iterations_mean"], "cpu_per_sim_s": t["cpu_s_per_simulated_s"],
-            "stages_us": {k: v / t["steps"] / t["particles"] * 1e6 for k, v in t["stages_s"].items()}}
+    return _timings(simulate(cfg), dim=dim, dh=dh, threads=threads, scene="still_water")
+
+
+def one_rotating(dD: float, end_time: float, threads: int, extra: dict) -> dict:
+    """3D rotating cylinder (turning walls, Fr = 3 on the report's Table 1 line) over `end_time` seconds."""
+    cfg = resolve("rotating_cylinder", {"scene.dim": 3, "scene.dD": dD, "scene.froude": 3.0,
+                                        "run.end_time": end_time, "run.threads": threads, **extra})
+    return _timings(simulate(cfg), dim=3, dh=dD, threads=threads, scene="rotating_cylinder")
 
 
 def median_of(runs: list[dict]) -> dict:
@@ -52,6 +61,8 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--dh", type=float, nargs="+", default=[0.025, 0.015, 0.01, 0.005])
     ap.add_argument("--dh3d", type=float, default=0.05)
+    ap.add_argument("--rotating-dD", type=float, default=0.06, help="3D rotating cylinder d/D (0: skip)")
+    ap.add_argument("--rotating-time", type=float, default=0.2, help="its simulated time, s (~200 steps)")
     ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--set", action="append", default=[], help="extra section.key=value for every case")
     ap.add_argument("--json", help="write all results here")
@@ -61,16 +72,21 @@ def main(argv=None) -> int:
     results = []
     print(f"{'case':>14} {'thr':>3} {'particles':>9} {'us/p-step':>9} {'spread':>6} {'PPE its':>7} "
           f"{'cpu s/sim s':>11}  stages (us/p-step)")
-    for dim, dh in cases:
+    runners = [(f"{dim}D dh={dh:<7g}", lambda th, dim=dim, dh=dh: one(dim, dh, args.steps, th, extra))
+               for dim, dh in cases]
+    if args.rotating_dD > 0:
+        runners.append((f"rot3D dD={args.rotating_dD:<4g}",
+                        lambda th: one_rotating(args.rotating_dD, args.rotating_time, th, extra)))
+    for name, run in runners:
         for threads in args.threads:
-            runs = [one(dim, dh, args.steps, threads, extra) for _ in range(args.repeats)]
-            m = median_of(runs)
+            m = median_of([run(threads) for _ in range(args.repeats)])
             results.append(m)
             st = " ".join(f"{k}={v:.2f}" for k, v in m["stages_us"].items())
-            print(f"{dim}D dh={dh:<7g} {threads:>3} {m['particles']:>9} {m['us']:>9.3f} {m['spread']:>6.0%} "
+            print(f"{name:>14} {threads:>3} {m['particles']:>9} {m['us']:>9.3f} {m['spread']:>6.0%} "
                   f"{m['ppe_its']:>7.1f} {m['cpu_per_sim_s']:>11.1f}  {st}", flush=True)
     for threads in args.threads:
-        pts = [(r["particles"], r["us"] * r["particles"]) for r in results if r["dim"] == 2 and r["threads"] == threads]
+        pts = [(r["particles"], r["us"] * r["particles"]) for r in results
+               if r["dim"] == 2 and r["threads"] == threads and r["scene"] == "still_water"]
         if len(pts) >= 2:
             n, cost = np.log(np.array(pts)).T
             slope = np.polyfit(n, cost, 1)[0]
