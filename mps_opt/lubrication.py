@@ -21,7 +21,10 @@ Fast rotation, 3D (inclined axis): in the turning frame the free surface of a ri
 the centrifugal and the along-axis gravity potentials, -omega^2 r^2/2 + g sin(theta) z = const, so its inner radius
 obeys r_i(z)^2 = r0^2 + (2 g sin(theta)/omega^2) z (z up the slope, theta the axis' angle to the horizontal); the
 cross-axis component g cos(theta) turns with the frame and averages out as cos(theta)/Fr_R -> 0, Fr_R =
-omega^2 R / g. `ring_inner_radius` fixes r0 by the oil volume, with a shaft of radius r_shaft inside."""
+omega^2 R / g. `ring_inner_radius` fixes r0 by the oil volume, with a shaft of radius r_shaft inside.
+
+At rest (3D, inclined axis): the oil is the annulus r_shaft < r < R, |z| < L/2 below a level plane normal to
+gravity; `rest_slice_volumes` integrates its cross-sections slice by slice along the axis."""
 from __future__ import annotations
 
 import math
@@ -102,3 +105,21 @@ def ring_inner_radius(z, volume: float, radius: float, length: float, omega: flo
     lo, hi = r_shaft**2 - abs(k) * length - radius**2, radius**2 + abs(k) * length
     c = brentq(lambda c: held(c) - volume, lo, hi, xtol=1e-16, rtol=1e-13)
     return np.sqrt(np.clip(c + k * np.asarray(z, dtype=float), r_shaft**2, radius**2))
+
+
+def disc_area_below(a: float, y) -> np.ndarray:
+    """Area (m^2) of the disc of radius a (m) centred at the origin below the line at height y (m)."""
+    y = np.clip(np.asarray(y, dtype=float), -a, a)
+    return a * a * (math.pi - np.arccos(y / a)) + y * np.sqrt(np.maximum(a * a - y * y, 0.0))
+
+
+def rest_slice_volumes(level: float, theta: float, radius: float, length: float, r_shaft: float = 0.0,
+                       bins: int = 10, points: int = 400) -> np.ndarray:
+    """Oil volume (m^3) per axial slice of the annulus r_shaft < r < R (m), |z| < L/2 (z up the slope, axis at
+    theta rad to the horizontal) below the level (m, along up = (0, cos theta, sin theta)): the cross-section at
+    z holds the annulus below y = (level - z sin theta) / cos theta (midpoint rule, `points` per slice)."""
+    dz = length / bins
+    z = -0.5 * length + (np.arange(bins * points) + 0.5) * (dz / points)
+    y = (level - z * math.sin(theta)) / math.cos(theta)
+    area = disc_area_below(radius, y) - (disc_area_below(r_shaft, y) if r_shaft > 0.0 else 0.0)
+    return area.reshape(bins, points).sum(axis=1) * (dz / points)

@@ -68,3 +68,68 @@ def test_quick_study_carries_oil_up_only_when_the_roller_is_fast(tmp_path):
     summary = bearing_report(pd.DataFrame(rows), camp, recs, tmp_path)
     regimes = {row["froude_r"]: row["predicted"] for row in summary["table"]}
     assert regimes == {0.3: "pool", 3.0: "film"}
+
+
+# ------------------------------------------------------------------------------------------------ 3D roller
+
+
+def _roller(**over):
+    return resolve("roller_bearing", {"scene.dim": 3, "scene.dh": 0.125, **over})
+
+
+def test_3d_weirs_keep_the_oil_charge_and_gravity_follows_theta():
+    """Every weir holds the same oil (fill x the plain annulus' lattice points, within the level's ties), the
+    ribs raise the level, and gravity is |g| at theta from the axis' normal, +z up the slope."""
+    import numpy as np
+
+    built = {w: SCENES["roller_bearing"].build(_roller(**{"scene.weir": w, "scene.froude_r": 1.0, "scene.weir_width": 0.25}))
+             for w in ("none", "annular", "spiral")}
+    oil = {w: int((s.ptype == 0).sum()) for w, s in built.items()}
+    for w in ("annular", "spiral"):
+        assert abs(oil[w] - oil["none"]) <= 0.01 * oil["none"], oil
+        assert built[w].info["oil_level_m"] > built["none"].info["oil_level_m"]
+        assert built[w].info["body_particles"]["roller"] > built["none"].info["body_particles"]["roller"]
+    g = built["none"].gravity
+    assert np.linalg.norm(g) == pytest.approx(9.81)
+    assert math.degrees(math.atan2(-g[2], -g[1])) == pytest.approx(15.0)
+    # the oil starts in rigid rotation with the roller (start = rigid, the 3D default)
+    s = built["none"]
+    fluid = s.ptype == 0
+    w = s.info["omega_rad_s"]
+    expect = w * np.stack([-s.pos[fluid, 1], s.pos[fluid, 0]], axis=1)
+    assert np.allclose(s.vel[fluid, :2], expect) and np.allclose(s.vel[fluid, 2], 0.0)
+
+
+def test_3d_settings_are_checked_before_any_compute():
+    with pytest.raises(ConfigError, match="scene.weir"):
+        resolve("roller_bearing", {"scene.weir": "spiral"})  # 2D has no weir
+    with pytest.raises(ConfigError, match="scene.weir_height"):
+        _roller(**{"scene.weir": "annular", "scene.weir_height": 0.55})  # would touch the shaft
+    with pytest.raises(ConfigError, match="scene.weir_width"):
+        _roller(**{"scene.weir": "spiral", "scene.weir_width": 0.2, "scene.pitch": 0.2})
+    with pytest.raises(ConfigError, match="scene.theta_deg"):
+        _roller(**{"scene.theta_deg": 95.0})
+
+
+def test_3d_oil_at_rest_keeps_the_exact_inclined_pool():
+    """Fr_R = 0: the surface stays normal to gravity, pressure hydrostatic, volume kept, and the oil by slice along
+    the axis matches the exact inclined pool (lubrication.rest_slice_volumes). Bound on the cumulative share: the
+    lattice places the pool's ends within l0/2, worth l0/2 x the largest cross-section per unit oil volume."""
+    import numpy as np
+
+    from mps_opt.lubrication import rest_slice_volumes
+    from mps_opt.run import simulate
+
+    cfg = _roller(**{"scene.froude_r": 0.0, "scene.rest_time": 0.4})
+    r = simulate(cfg)
+    assert r.status == "ok", r.reason
+    m, info = r.metrics, r.info
+    assert m["surface_tilt_deg"] < 2.0
+    # second order in l0: 2.3 % measured at R/l0 = 12 (1 s) scales to 5.2 % at R/l0 = 8 (5.5 % measured)
+    assert m["hydrostatic_gradient_error_pct"] < 7.0
+    assert abs(m["volume_ratio"] - 1.0) < 0.02
+    exact = rest_slice_volumes(info["oil_level_m"], math.radians(15.0), 0.1, 0.2, 0.04, bins=10)
+    mps = np.array([m[f"axial_s_{i:03d}"] for i in range(10)])
+    bound = 0.5 * info["l0"] * (exact / 0.02).max() / exact.sum()
+    assert np.abs(np.cumsum(mps) - np.cumsum(exact / exact.sum())).max() < bound
+    assert m["upper_volume_share"] < m["lower_volume_share"]  # the inclined pool gathers at the low end

@@ -295,3 +295,4 @@ def stability_report(df: pd.DataFrame, camp, recs: dict, out: Path) -> dict[str,
 from mps_opt.report import still_water_shapes  # noqa: E402,F401  (registers the still_water_shapes report)
 from mps_opt.report import method_comparison  # noqa: E402,F401  (registers the method_comparison report)
 from mps_opt.report import bearing_report  # noqa: E402,F401  (registers the bearing report)
+from mps_opt.report import bearing3d_report  # noqa: E402,F401  (registers the bearing3d report)

@@ -4,7 +4,10 @@ Per sample: each particle's volume (n0/n_i) l0^d (scenes.fluid_volume, one neigh
 zones' values (scenes.zones), kept per zone. Metrics over the measuring window t >= window_start (s):
 volume_ratio (mean V(t) / V(0)), final_volume_ratio, max_velocity (largest |u| of any step in the window, /
 U_ref), and each zone's own summary prefixed with its name (e.g. `left_volume_share`, `outlet_flux`). Series:
-volume (m^d), volume_ratio, max_speed (m/s) and `<zone>_<quantity>`."""
+volume (m^d), volume_ratio, max_speed (m/s) and `<zone>_<quantity>`. With `final_state`, the fluid particles'
+positions (m, to 0.01 mm) and velocities (m/s, to 0.1 mm/s) at the last sample go to the record's profiles
+(`final_fluid`), with the volume zones' share series (`shares`), so a study's report can draw the last state and
+the shares against time of runs that wrote no snapshots."""
 from __future__ import annotations
 
 import numpy as np
@@ -17,13 +20,15 @@ class SceneFileSampler:
     """Implements scenes.base.Sampler for a SceneFile's zones (SI units; see the module docstring)."""
 
     def __init__(self, zones, *, l0: float, dim: int, re: float, n0: float, up: np.ndarray, g: float, rho: float,
-                 u_ref: float, window_start: float):
+                 u_ref: float, window_start: float, final_state: bool = False):
         self.meters = [(z.name, z.start()) for z in zones]
         self.l0, self.dim, self.re, self.n0 = l0, dim, re, n0
         self.up, self.g, self.rho = np.asarray(up, dtype=float), g, rho
         self.u_ref, self.window_start = u_ref, window_start
         self.rows: list[tuple] = []
         self.zone_rows: dict[str, list[dict]] = {name: [] for name, _ in self.meters}
+        self.final_state = final_state
+        self.last: tuple | None = None
 
     def sample(self, t, pos, vel, p, dirichlet, fluid):
         from .fluid_volume import number_density_all, particle_volumes
@@ -34,6 +39,18 @@ class SceneFileSampler:
         for name, meter in self.meters:
             self.zone_rows[name].append(meter.measure(s))
         self.rows.append((t, float(volumes[fluid].sum()), M.max_speed(vel, fluid)))
+        if self.final_state:
+            self.last = (t, pos[fluid], vel[fluid])
+
+    def profiles(self) -> dict:
+        """The last sample's fluid state when final_state is set (module docstring); else nothing."""
+        if self.last is None:
+            return {}
+        t, pos, vel = self.last
+        shares = {f"{name}_share": [round(r["share"], 5) for r in rows] for name, rows in self.zone_rows.items()
+                  if rows and "share" in rows[0]}
+        return {"final_fluid": {"t": float(t), "pos": np.round(pos, 5).tolist(), "vel": np.round(vel, 4).tolist()},
+                "shares": {"t": [round(r[0], 5) for r in self.rows], **shares}}
 
     def finish(self, steps):
         a = np.array(self.rows, dtype=float).reshape(-1, 3)

@@ -113,9 +113,10 @@ class SceneFileScene:
         return build_scene(sf, cfg, self.spacing(cfg, sf))
 
 
-def build_scene(sf: SceneFile, cfg, l0: float) -> SceneSetup:
+def build_scene(sf: SceneFile, cfg, l0: float, final_state: bool = False) -> SceneSetup:
     """Particles, motions, sampler and scales of a parsed scene file at spacing l0 (m) under config cfg; also used
-    by scenes that derive a SceneFile from their own parameters (scenes.roller_bearing)."""
+    by scenes that derive a SceneFile from their own parameters (scenes.roller_bearing). final_state: keep the last
+    sample's fluid state in the record (file_sampler)."""
     from ..kernel.motion import BodyMotions
     from ..kernel.weights import lattice_constants
     from .file_sampler import SceneFileSampler
@@ -138,7 +139,10 @@ def build_scene(sf: SceneFile, cfg, l0: float) -> SceneSetup:
         vel[walls.index] = walls.at(0.0)[1]
         for body, idx in zip(sf.bodies, parts.body_index):
             if body.motion is not None and idx.size:
-                reach = np.sqrt(((pos[idx] - np.asarray(body.motion.centre)) ** 2).sum(axis=1)).max()
+                arm = pos[idx] - np.asarray(body.motion.centre)
+                if body.motion.axis is not None:  # 3D: the distance from the axis, not from the centre
+                    arm = arm - np.outer(arm @ np.asarray(body.motion.axis), body.motion.axis)
+                reach = np.sqrt((arm**2).sum(axis=1)).max()
                 wall_speed = max(wall_speed, abs(body.motion.omega) * float(reach))
     fluid_speed = float(np.sqrt((vel[fluid] ** 2).sum(axis=1)).max()) if fluid.any() else 0.0
     u_ref = sf.u_ref or max(math.sqrt(cfg.fluid.gravity * sf.length), wall_speed, fluid_speed, 1e-6)
@@ -148,7 +152,7 @@ def build_scene(sf: SceneFile, cfg, l0: float) -> SceneSetup:
     re = k.re_number_density * l0
     sampler = SceneFileSampler(sf.zones, l0=l0, dim=sf.dim, re=re, n0=lattice_constants(k.re_number_density,
                                sf.dim, l0).n0, up=up, g=cfg.fluid.gravity, rho=rho, u_ref=u_ref,
-                               window_start=sf.window_start * end)
+                               window_start=sf.window_start * end, final_state=final_state)
     info = {"l0": l0, "u_ref": u_ref, "scene_file": str(sf.path), "scene_file_sha256": sf.sha256,
             "gravity_m_s2": [float(x) for x in gravity], "window_start_s": sf.window_start * end,
             "body_particles": {b.name: int(i.size) for b, i in zip(sf.bodies, parts.body_index)},

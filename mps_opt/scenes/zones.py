@@ -10,7 +10,7 @@ Kinds: volume (fluid volume inside a region and its share of all the fluid), flu
 between samples, optionally within a disc), depth (fluid depth at a station along a direction), surface_tilt
 (angle between the free surface's best-fit plane and the plane normal to gravity), hydrostatic (pressure
 against rho |g| x depth along gravity), wall_film (thickness of the fluid lining a cylindrical wall by angle;
-scenes.film_zone)."""
+scenes.film_zone), axial (fluid volume by slice along an axis and the ring radius it makes; scenes.axial_zone)."""
 from __future__ import annotations
 
 import math
@@ -277,4 +277,7 @@ ZONES: dict[str, type] = {"volume": VolumeZone, "flux": FluxZone, "depth": Depth
 
 from .film_zone import WallFilmZone  # noqa: E402  (imports this module's Sample and helpers)
 
+from .axial_zone import AxialZone  # noqa: E402
+
 ZONES["wall_film"] = WallFilmZone
+ZONES["axial"] = AxialZone
