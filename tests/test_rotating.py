@@ -120,3 +120,22 @@ def test_rotating_frame_forces():
     a2 = rotating_frame_force(m, 0.5, pos[:, [0, 2]], vel[:, [0, 2]], dt)
     np.testing.assert_allclose(a2[:, 0], 9.0 * pos[:, 0])
     np.testing.assert_array_equal(a2[:, 1], 0.0)
+
+
+def test_3d_record_keeps_its_last_state_for_the_report(tmp_path):
+    """The 3D record carries the fluid of its last sample (io.last_state); written back it is a VTU of every fluid
+    particle and a closed free surface whose volume is the fluid's (-5.5 % measured; bound 10 %: at 12 particles
+    across the Gaussian splat rounds the rim and the bottom corner, io.isosurface)."""
+    from mps_opt.io.last_state import write_last_state
+    from mps_opt.io.vtk import read_vtu
+
+    r = cached_run("rotating_cylinder", **{"scene.froude": 1.0, "run.end_time": 0.25})
+    last = r.profiles["final_fluid"]
+    n_fluid = len(last["pos"])
+    assert n_fluid == r.timings["fluid_particles"]
+    surf = write_last_state(tmp_path, "last", last, r.info["l0"])
+    pts, data = read_vtu(tmp_path / "last.vtu")[:2]
+    assert pts.shape == (n_fluid, 3) and np.allclose(data["speed"], np.linalg.norm(data["velocity"], axis=1))
+    volume = n_fluid * r.info["l0"] ** 3
+    assert surf["volume_m3"] == pytest.approx(volume, rel=0.10)
+    assert (tmp_path / "last.png").stat().st_size > 0 and (tmp_path / "last.pvd").is_file()

@@ -226,31 +226,22 @@ def _ring_figure(table: pd.DataFrame, recs: dict, rep: Path) -> str | None:
 
 
 def write_last_states(table: pd.DataFrame, recs: dict, rep: Path) -> list[str]:
-    """Per run with a final_fluid profile: VTU + PVD of the last state (speed as point data) and a free-surface
-    PNG (io.isosurface); returns the PNG names."""
-    from mps_opt.io.isosurface import snapshot_surface
-    from mps_opt.io.vtk import write_pvd, write_vtu
+    """Per run with a final_fluid profile: VTU + PVD of the last state and a free-surface PNG (io.last_state);
+    returns the PNG paths relative to the report folder."""
+    from mps_opt.io.last_state import write_last_state
 
-    out = rep / "last_state"
-    out.mkdir(exist_ok=True)
     pngs = []
     for _, row in table[table["status"] == "ok"].iterrows():
         rec = recs[row["key"]]
         last = (rec.get("profiles") or {}).get("final_fluid")
         if not last:
             continue
-        pos, vel = np.asarray(last["pos"], dtype=float), np.asarray(last["vel"], dtype=float)
-        if pos.ndim != 2 or pos.shape[0] < 8:
-            continue
         seed = "" if pd.isna(row["seed"]) else f"_seed{int(row['seed'])}"
         stem = (f"{row['group']}_{row['weir']}{'_reversed' if (row['sense'] or 1) < 0 else ''}"
                 f"_fr{row['froude_r']:g}{seed}")
-        speed = np.sqrt((vel**2).sum(axis=1))
-        write_vtu(out / f"{stem}.vtu", pos, {"velocity": vel, "speed": speed})
-        write_pvd(out / f"{stem}.pvd", [(last["t"], f"{stem}.vtu")])
-        surf = snapshot_surface(out, stem, pos, vel, np.ones(len(pos), dtype=bool), rec["info"]["l0"],
+        surf = write_last_state(rep / "last_state", stem, last, rec["info"]["l0"],
                                 title=f"{row['weir']}, Fr_R {row['froude_r']:g}, t = {last['t']:.2f} s")
-        if surf.get("png"):
+        if surf and surf.get("png"):
             pngs.append(str(Path(surf["png"]).relative_to(rep)))
     return pngs
 

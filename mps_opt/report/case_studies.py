@@ -54,6 +54,24 @@ def pareto_front(cost: np.ndarray, error: np.ndarray) -> np.ndarray:
 # --------------------------------------------------------------------------- rotating container
 
 
+def _last_state_surfaces(df: pd.DataFrame, recs: dict, rep: Path) -> list[str]:
+    """Free-surface PNGs (and VTU/PVD/VTP) of the 3D runs whose records keep their last state (io.last_state)."""
+    from mps_opt.io.last_state import write_last_state
+
+    pngs = []
+    for _, row in df.iterrows():
+        rec = recs.get(row["key"]) or {}
+        last = (rec.get("profiles") or {}).get("final_fluid")
+        if not last:
+            continue
+        stem = f"{row['group']}_{row['method']}_fr{row['froude']:g}_dD{row['dD']:g}"
+        surf = write_last_state(rep / "last_state", stem, last, rec["info"]["l0"],
+                                title=f"{row['method']}, Fr {row['froude']:g}, d/D {row['dD']:g}")
+        if surf and surf.get("png"):
+            pngs.append(str(Path(surf["png"]).relative_to(rep)))
+    return pngs
+
+
 @register_report("rotating")
 def rotating_report(df: pd.DataFrame, camp, recs: dict, out: Path) -> dict[str, Any]:
     """Fig. 8 analogue, volume ratio vs omega, and the surface RMS error table with the goals."""
@@ -114,8 +132,12 @@ def rotating_report(df: pd.DataFrame, camp, recs: dict, out: Path) -> dict[str, 
         ax.legend(fontsize=7)
         ax.grid(alpha=0.3)
         figs.append(str(save(fig, rep / f"volume_vs_omega_{g}.png").name))
+    surfaces = _last_state_surfaces(df[ok], recs, rep)
     text = [f"# {camp.name}: rotating container against the exact forced vortex", "", camp.description, "",
             _md_table(table), ""] + [f"![{f}]({f})" for f in figs]
+    if surfaces:
+        text += ["", "## Last states (free surface coloured by speed; VTU/PVD beside each PNG)", ""]
+        text += [f"![{f}]({f})" for f in surfaces]
     (rep / "index.md").write_text("\n".join(text) + "\n")
     return {"table": table.replace({np.nan: None}).to_dict(orient="records"), "figures": figs}
 

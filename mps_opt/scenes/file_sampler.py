@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import metrics as M
+from ..io.last_state import final_fluid_profile
 from .zones import Sample
 
 
@@ -49,7 +50,7 @@ class SceneFileSampler:
         t, pos, vel = self.last
         shares = {f"{name}_share": [round(r["share"], 5) for r in rows] for name, rows in self.zone_rows.items()
                   if rows and "share" in rows[0]}
-        return {"final_fluid": {"t": float(t), "pos": np.round(pos, 5).tolist(), "vel": np.round(vel, 4).tolist()},
+        return {"final_fluid": final_fluid_profile(t, pos, vel),
                 "shares": {"t": [round(r[0], 5) for r in self.rows], **shares}}
 
     def finish(self, steps):

@@ -196,6 +196,8 @@ class RotatingSampler:
 
     def sample(self, t, pos, vel, p, dirichlet, fluid):
         v = self.v
+        if v.dim == 3:  # the last state goes to the record (io.last_state) for the report's free-surface picture
+            self.last = (t, pos[fluid], vel[fluid])
         h, err = self._bins(pos, dirichlet, fluid)
         rms = float(np.sqrt(np.sum(self.area * err**2) / self.area.sum()) / v.depth)
         volume = float(np.sum(self.area * h))
@@ -267,7 +269,8 @@ class RotatingSampler:
         return metrics, series
 
     def profiles(self):
-        """Time-mean surface profile over the measuring window per radial bin, with the exact one there."""
+        """Time-mean surface profile over the measuring window per radial bin, with the exact one there; in 3D
+        also the last sample's fluid state (final_fluid, io.last_state)."""
         t = np.array([r[0] for r in self.rows])
         w = M.window_mask(t, self.window_start)
         h = np.mean(np.array(self.heights)[w], axis=0)
@@ -275,8 +278,13 @@ class RotatingSampler:
         v = self.v
         e = self.edges
         rc = 0.5 * (e[1:] + e[:-1])
-        return {"r_over_R": (rc / v.radius).tolist(), "z_over_h0": (h / v.depth).tolist(),
-                "error_over_h0": (err / v.depth).tolist(), "exact_z_over_h0": (self.exact_bins / v.depth).tolist()}
+        out = {"r_over_R": (rc / v.radius).tolist(), "z_over_h0": (h / v.depth).tolist(),
+               "error_over_h0": (err / v.depth).tolist(), "exact_z_over_h0": (self.exact_bins / v.depth).tolist()}
+        if getattr(self, "last", None) is not None:
+            from ..io.last_state import final_fluid_profile
+
+            out["final_fluid"] = final_fluid_profile(*self.last)
+        return out
 
 
 class RotatingCylinder:
