@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from mps_opt.space import InputSpace
+from mps_opt.study.adaptive_settings import AdaptiveSettings, parse_adaptive
 from mps_opt.study.axes import ALIASES, Axis, input_space, parse_axes
 from mps_opt.study.designs import DESIGNS, MAX_DESIGN_SIZE, maximin_subset
 from mps_opt.study.settings import (
@@ -50,7 +51,7 @@ MAX_REPLICATES = 20
 
 _TOP = ("schema", "study", "surrogate", "filter", "select", "executor", "report", "validate")
 _STUDY = ("name", "description", "scene", "design", "design_size", "seed", "levels", "ranges", "log", "domain",
-          "points", "inputs", "dh", "dim", "set", "method", "replicates", "replicated_points")
+          "points", "inputs", "dh", "dim", "set", "method", "replicates", "replicated_points", "adaptive")
 _DESIGN_TABLES = {"levels": "levels", "ranges": "ranges", "points": "points"}
 _parse_executor = parse_executor  # campaign.py's name for it
 
@@ -82,6 +83,8 @@ class Study:
     replicated_points: int | None = None
     """How many design points are replicated (a space-filling subset; None = all); the others run seed 1."""
     validate: ValidateSettings = ValidateSettings()
+    adaptive: AdaptiveSettings | None = None
+    """[study.adaptive] of an adaptive design (None for the others); ``points`` are then its initial design."""
 
     def seeds(self, index: int) -> tuple[int | None, ...]:
         """run.seed values of design point ``index``: (None,) without replicates, else 1..replicates for the
@@ -177,12 +180,18 @@ def _check_design_keys(study: Mapping[str, Any], design: str) -> None:
             raise StudyError(f"study.{other}: not used by design {design!r} (it takes {own})")
     if "inputs" in study and d.takes != "points":
         raise StudyError(f"study.inputs: names the columns of study.points; design {design!r} takes {own}")
+    if d.sequential and "design_size" in study:
+        raise StudyError(f"study.design_size: design {design!r} sizes itself ([study.adaptive] initial_size, "
+                         "max_runs)")
     for key in ("design_size", "seed"):
         if d.sized and key == "design_size" and key not in study:
             raise StudyError(f"study.design_size: missing (points per resolution of design {design!r})")
-        if not d.sized and key in study:
-            raise StudyError(f"study.{key}: only sampled designs "
-                             f"({', '.join(n for n, x in DESIGNS.items() if x.sized)}) take it")
+        if not d.sized and key in study and not (d.sequential and key == "seed"):
+            takers = [n for n, x in DESIGNS.items() if (x.seeded if key == "seed" else x.sized)]
+            raise StudyError(f"study.{key}: only sampled designs ({', '.join(takers)}) take it")
+    if "adaptive" in study and not d.sequential:
+        raise StudyError(f"study.adaptive: only sequential designs "
+                         f"({', '.join(n for n, x in DESIGNS.items() if x.sequential)}) take it")
 
 
 def _check_fixed(scene: str, fixed: Mapping[str, Any], name: str) -> None:
@@ -195,10 +204,13 @@ def _check_fixed(scene: str, fixed: Mapping[str, Any], name: str) -> None:
         raise StudyError(f"study {name!r}: {exc}") from None
 
 
-def _points(study: Mapping[str, Any], design: str, axes: Sequence[Axis]) -> tuple[tuple[float, ...], ...]:
+def _points(study: Mapping[str, Any], design: str, axes: Sequence[Axis],
+            adaptive: AdaptiveSettings | None = None) -> tuple[tuple[float, ...], ...]:
     d = DESIGNS[design]
     size = integer(study["design_size"], "study.design_size", 3, MAX_DESIGN_SIZE) if d.sized else None
-    seed = integer(study.get("seed", 0), "study.seed", 0) if d.sized else None
+    if adaptive is not None:
+        size = adaptive.initial_size
+    seed = integer(study.get("seed", 0), "study.seed", 0) if d.seeded else None
     given = [tuple(float(v) for v in p) for p in study["points"]] if d.takes == "points" else None
     points = d.build(axes, size, seed, given)
     if len(set(points)) != len(points):
@@ -247,20 +259,26 @@ def parse_study(data: Mapping[str, Any], source: str = "<dict>") -> Study:
         replicated = integer(replicated, "study.replicated_points", 1, MAX_DESIGN_SIZE)
     if replicates > 1 and "run.seed" in fixed:
         raise StudyError("study.set: run.seed is set per run by study.replicates; set one of them")
+    adaptive = None
+    if DESIGNS[design].sequential:
+        if replicates > 1:
+            raise StudyError(f"study.replicates: design {design!r} runs one realisation per point; drop "
+                             "replicates (or use a sampled design)")
+        adaptive = parse_adaptive(table(study, "adaptive", "study"), len(axes))
     parsed = Study(
         name=name,
         description=string(study.get("description", ""), "study.description"),
         scene=scene,
         dh=number_list(study["dh"], "study.dh", 0.0, 1.0),
-        dims=dims, axes=axes, design=design, points=_points(study, design, axes),
-        design_size=study.get("design_size"), seed=study.get("seed", 0) if DESIGNS[design].sized else None,
+        dims=dims, axes=axes, design=design, points=_points(study, design, axes, adaptive),
+        design_size=study.get("design_size"), seed=study.get("seed", 0) if DESIGNS[design].seeded else None,
         set=MappingProxyType(fixed), surrogate=surrogate,
         filter=parse_filter(table(data, "filter", ""), surrogate.objectives),
         select=parse_select(table(data, "select", ""), surrogate.objectives, len(axes)),
         executor=parse_executor(table(data, "executor", "")),
         report=parse_report(table(data, "report", "")),
         source=source, replicates=replicates, replicated_points=replicated,
-        validate=parse_validate(table(data, "validate", "")),
+        validate=parse_validate(table(data, "validate", "")), adaptive=adaptive,
     )
     expand(parsed)
     return parsed
@@ -367,7 +385,10 @@ def study_to_dict(study: Study) -> dict[str, Any]:
         body["levels"] = {_spelled(a): list(a.levels) for a in study.axes}
     elif takes == "ranges":
         body["ranges"] = {_spelled(a): [a.lo, a.hi] for a in study.axes}
-        body["design_size"], body["seed"] = study.design_size, study.seed
+        if study.adaptive is not None:
+            body["seed"], body["adaptive"] = study.seed, study.adaptive.to_dict()
+        else:
+            body["design_size"], body["seed"] = study.design_size, study.seed
     else:
         body["inputs"] = [_spelled(a) for a in study.axes]
         body["points"] = [list(p) for p in study.points]

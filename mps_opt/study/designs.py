@@ -4,11 +4,14 @@
 * ``lhs``    Latin hypercube of ``design_size`` points over ``[study.ranges]`` (scipy.stats.qmc, ``seed``);
 * ``sobol``  scrambled Sobol' sequence of ``design_size`` points over ``[study.ranges]`` (``seed``; a power
              of two keeps its balance properties);
-* ``points`` the explicit ``study.points`` (columns named by ``study.inputs``, default beta, gamma).
+* ``points`` the explicit ``study.points`` (columns named by ``study.inputs``, default beta, gamma);
+* ``adaptive`` a sequential design over ``[study.ranges]`` (mps_opt.study.adaptive): its ``build`` is the
+             initial scrambled Sobol' design of ``[study.adaptive] initial_size`` points (``seed``); the
+             sweep then adds batches chosen on the response surfaces until its stop rule fires.
 
 Sampled designs are drawn in the unit cube, mapped over each range (log10 for log axes) and rounded to
 ``SAMPLE_DIGITS`` significant digits, so the run configs, keys and tables read the same values. A new design
-(e.g. an adaptive one) is one module with a ``build`` function and one ``DESIGNS`` entry.
+is one module with a ``build`` function and one ``DESIGNS`` entry.
 """
 
 from __future__ import annotations
@@ -23,7 +26,8 @@ import numpy as np
 
 from mps_opt.study.axes import Axis
 
-__all__ = ["Design", "DESIGNS", "SAMPLE_DIGITS", "MAX_DESIGN_SIZE", "maximin_subset"]
+__all__ = ["Design", "DESIGNS", "SAMPLE_DIGITS", "MAX_DESIGN_SIZE", "maximin_subset", "sample_points",
+           "draw_unit"]
 
 Point = tuple[float, ...]
 Build = Callable[[Sequence[Axis], "int | None", "int | None", "Sequence[Point] | None"], tuple[Point, ...]]
@@ -34,8 +38,9 @@ MAX_DESIGN_SIZE = 4096
 @dataclass(frozen=True)
 class Design:
     """A registered design: the study table it reads (levels, ranges or points), whether it takes
-    ``design_size`` and ``seed``, whether response surfaces are fitted over it, and its point builder
-    ``build(axes, size, seed, given_points)``."""
+    ``design_size`` and ``seed``, whether response surfaces are fitted over it, its point builder
+    ``build(axes, size, seed, given_points)``, and whether it is sequential (takes ``seed`` and the
+    ``[study.adaptive]`` table instead of ``design_size``; ``build`` gives its initial points)."""
 
     name: str
     takes: str
@@ -43,6 +48,12 @@ class Design:
     fits: bool
     build: Build
     doc: str
+    sequential: bool = False
+
+    @property
+    def seeded(self) -> bool:
+        """True when the design draws its points from ``seed``."""
+        return self.sized or self.sequential
 
 
 def _grid(axes: Sequence[Axis], size: int | None, seed: int | None, given: Sequence[Point] | None) -> tuple[Point, ...]:
@@ -58,12 +69,18 @@ def _round(value: float) -> float:
     return float(f"{value:.{SAMPLE_DIGITS}g}")
 
 
+def sample_points(axes: Sequence[Axis], unit: np.ndarray) -> tuple[Point, ...]:
+    """Unit-cube rows (n, d) mapped over each axis' range (log10 on log axes), rounded to SAMPLE_DIGITS
+    significant digits and kept inside the range: the values a sampled design runs."""
+    unit = np.asarray(unit, dtype=float).reshape(-1, len(axes))
+    columns = [a.from_range_unit(unit[:, i]) for i, a in enumerate(axes)]
+    return tuple(tuple(min(max(_round(v), a.lo), a.hi) for v, a in zip(row, axes)) for row in zip(*columns))
+
+
 def _sampled(engine: Callable[[int, int], object]) -> Build:
     def build(axes: Sequence[Axis], size: int | None, seed: int | None,
               given: Sequence[Point] | None) -> tuple[Point, ...]:
-        unit = _draw(engine(len(axes), int(seed or 0)), int(size or 0))
-        columns = [a.from_range_unit(unit[:, i]) for i, a in enumerate(axes)]
-        return tuple(tuple(min(max(_round(v), a.lo), a.hi) for v, a in zip(row, axes)) for row in zip(*columns))
+        return sample_points(axes, _draw(engine(len(axes), int(seed or 0)), int(size or 0)))
     return build
 
 
@@ -75,6 +92,11 @@ def _qmc(kind: str, d: int, seed: int) -> object:
         return cls(d, rng=np.random.default_rng(seed))
     except TypeError:  # scipy < 1.15 names it seed
         return cls(d, seed=np.random.default_rng(seed))
+
+
+def draw_unit(kind: str, d: int, n: int, seed: int) -> np.ndarray:
+    """``n`` points (n, d) of the unit cube from the seeded ``"lhs"`` or ``"sobol"`` (scrambled) engine."""
+    return _draw(_qmc(kind, d, seed), n)
 
 
 def _draw(engine: object, n: int) -> np.ndarray:
@@ -90,6 +112,9 @@ DESIGNS: Mapping[str, Design] = MappingProxyType({
     "sobol": Design("sobol", "ranges", True, True, _sampled(lambda d, s: _qmc("sobol", d, s)),
                     "scrambled Sobol' points over [study.ranges]"),
     "points": Design("points", "points", False, False, _points, "the explicit study.points"),
+    "adaptive": Design("adaptive", "ranges", False, True, _sampled(lambda d, s: _qmc("sobol", d, s)),
+                       "sequential design over [study.ranges]: initial Sobol' points, then batches chosen on "
+                       "the surfaces (mps_opt.study.adaptive)", sequential=True),
 })
 """Design name -> Design; read-only."""
 

@@ -7,6 +7,12 @@ replaces a fuller one: if ``results.parquet`` holds more usable runs than the ne
 table and surfaces go to ``results.partial.parquet`` / ``surrogates.partial.pkl`` beside the fuller
 files (``summary["results_file"]`` / ``["surrogates_file"]`` name what was written); a complete
 analysis, or one at least as full, replaces the main files and removes stale partial ones.
+
+An adaptive study (``design = "adaptive"``) runs its design in rounds (mps_opt.sweep.adaptive_run): the
+current points, then the batch the surfaces choose, until the design stops; the analysis then covers every
+point run, and ``summary["adaptive"]`` records each decision and the stop reason. ``report DIR`` replays
+those decisions from the records (the study of ``config.toml``), so it analyses the same points. The
+held-out points are those of the initial design, fixed before the first round.
 """
 
 from __future__ import annotations
@@ -33,6 +39,7 @@ from mps_opt.runs.figure_runs import FigureRun, load_figure_run, plan_figure_run
 from mps_opt.runs.pool import LOCAL_KINDS, study_executor
 from mps_opt.runs.results import RESULTS_NAME, gather_results
 from mps_opt.runs.store import RunStore
+from mps_opt.sweep.adaptive_run import drive as drive_adaptive
 from mps_opt.study.definition import Study, StudyError, expand, load_study, study_to_dict
 from mps_opt.study.holdout import expand_holdout
 from mps_opt.analysis.summary import build_summary, write_summary
@@ -144,11 +151,12 @@ def _output_names(run_dir: Path, usable: int, total: int) -> tuple[str, str]:
     return RESULTS_NAME, SURROGATES_NAME
 
 
-def _analyse(study: Study, designs: list[dict], store: RunStore,
-             run_dir: Path) -> tuple[Analysis, dict[str, Any]]:
+def _analyse(study: Study, designs: list[dict], store: RunStore, run_dir: Path,
+             held: list[dict] | None = None) -> tuple[Analysis, dict[str, Any]]:
     """Gather, write the results table, fit; returns the analysis and what was written where.
 
-    StudyError (before writing anything) when no design has a usable record.
+    ``held``: the held-out designs (default ``expand_holdout(study)``). StudyError (before writing
+    anything) when no design has a usable record.
     """
     df = gather_results(designs, store, SOLVER_VERSION)
     usable = int(df["status"].isin(USABLE).sum())
@@ -158,7 +166,7 @@ def _analyse(study: Study, designs: list[dict], store: RunStore,
     results_name, surrogates_name = _output_names(run_dir, usable, len(df))
     store.write_parquet(df, results_name)
     analysis = analyse(df, study)
-    held = expand_holdout(study)
+    held = expand_holdout(study) if held is None else held
     if held and analysis.main is not None:
         hdf = gather_results(held, store, SOLVER_VERSION)
         analysis = dataclasses.replace(analysis, holdout=holdout_check(
@@ -195,13 +203,23 @@ def run_study(study: Study, opts: SweepOptions, stream: TextIO | None = None) ->
     designs = expand(study)
     store = RunStore(run_dir)
     dims = tuple(sorted({d["labels"]["dim"] for d in designs}))
+    held = expand_holdout(study)  # before an adaptive design adds points: its held-out set stays fixed
+    adaptive = None
     with study_executor(opts.kind, opts.workers, opts.scheduler, study.scene, dims) as executor:
-        counts = run_designs(designs, store, run_record, executor, solver_version=SOLVER_VERSION,
-                             progress=opts.progress, progress_stream=stream)
-        held = expand_holdout(study)
+        if study.adaptive is not None:
+            def run_round(round_designs: list[dict]) -> dict[str, int]:
+                return run_designs(round_designs, store, run_record, executor, solver_version=SOLVER_VERSION,
+                                   progress=opts.progress, progress_stream=stream)
+            adaptive = drive_adaptive(study, store, run_round)
+            study, designs, counts = adaptive.study, expand(adaptive.study), dict(adaptive.counts or {})
+        else:
+            counts = run_designs(designs, store, run_record, executor, solver_version=SOLVER_VERSION,
+                                 progress=opts.progress, progress_stream=stream)
         held_counts = run_designs(held, store, run_record, executor, solver_version=SOLVER_VERSION,
                                   progress=opts.progress, progress_stream=stream) if held else {}
-        analysis, outputs = _analyse(study, designs, store, run_dir)
+        analysis, outputs = _analyse(study, designs, store, run_dir, held)
+        if adaptive is not None:
+            outputs = {**outputs, "adaptive": adaptive.to_dict()}
         plan = _figure_plan(study, run_dir, analysis)
         fig_executor = executor if opts.kind in LOCAL_KINDS else SerialExecutor()
         figure_counts = run_figure_runs(plan, fig_executor)
@@ -218,9 +236,16 @@ def report_study(run_dir: Path, study: Study | None = None) -> dict[str, Any]:
     t0 = time.perf_counter()
     check_report_dir(run_dir)
     study = study if study is not None else load_study(run_dir / CONFIG_NAME)
-    designs = expand(study)
     store = RunStore(run_dir, create=False)
-    analysis, outputs = _analyse(study, designs, store, run_dir)
+    held, adaptive = None, None
+    if study.adaptive is not None:  # replay the design the sweep ran (its config.toml), then analyse `study`
+        held = expand_holdout(study)
+        adaptive = drive_adaptive(load_study(run_dir / CONFIG_NAME), store)
+        study = dataclasses.replace(study, points=adaptive.study.points, design_size=len(adaptive.study.points))
+    designs = expand(study)
+    analysis, outputs = _analyse(study, designs, store, run_dir, held)
+    if adaptive is not None:
+        outputs = {**outputs, "adaptive": adaptive.to_dict()}
     df = analysis.results
     ran = df["status"].isin(USABLE)
     counts = {"runs_total": len(df), "runs_reused": int(ran.sum()), "runs_computed": 0,
