@@ -32,6 +32,7 @@ class RunWriter:
         self.next = 0.0
         self.entries: list[tuple[float, str]] = []
         self.ptype = scene.ptype
+        self.constant_fields = dict(scene.snapshot_fields or {})
         if self._try("snapshots", (self.dir / "snapshots").mkdir, parents=True, exist_ok=True):
             self._try("config.toml", write_atomic, self.dir / "config.toml", tomli_w.dumps(_toml_ready(cfg.to_dict())))
 
@@ -49,7 +50,7 @@ class RunWriter:
         name = f"snapshots/step_{state.step:07d}.vtu"
         n_star = state.n_star if state.n_star is not None else state.n_prev
         fields = {"velocity": state.vel, "pressure": state.p, "type": state.ptype.astype(np.int8),
-                  "number_density": n_star, "free_surface": state.dirichlet}
+                  "number_density": n_star, "free_surface": state.dirichlet, **self.constant_fields}
         if self._try(name, write_vtu, self.dir / name, state.pos, fields):
             self.entries.append((float(state.t), name))
 

@@ -13,4 +13,4 @@ def register_scene(scene):
     return scene
 
 
-from . import dam_break, roller_bearing, rotating_cylinder, scene_file, still_water  # noqa: E402,F401  (fill the registry)
+from . import dam_break, roller_bearing, rotating_cylinder, scene_file, seal_gap, still_water  # noqa: E402,F401  (fill the registry)

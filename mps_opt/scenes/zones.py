@@ -281,3 +281,7 @@ from .axial_zone import AxialZone  # noqa: E402
 
 ZONES["wall_film"] = WallFilmZone
 ZONES["axial"] = AxialZone
+
+from .ingress_zone import PenetrationZone  # noqa: E402
+
+ZONES["penetration"] = PenetrationZone

@@ -1,0 +1,107 @@
+"""Ingress metrics of a seal scene: when the ingress is steady, and how fast it goes then (docs/seal.md).
+
+The run loop has no early-stop hook (mps_opt.run.simulate steps to the end time; only a divergence ends a run
+early), so the steady-state rule is applied after the run, to the sampled series, and reported as the time the
+run became steady:
+
+* the front is steady from the earliest sample time after which its penetration stays within l0 of its final
+  value (steady_since);
+* the ingress into the cavity is steady from the earliest sample time after which the trailing-window rate
+  r(t) = (V(t) - V(t - T)) / T of the volume V that has crossed the cavity's entrance stays within
+  max(10 % of its final value, l0^d / T) of its final value (one particle volume per window is the resolution
+  of a particle count);
+* the run is steady from the later of the two, confirmed when at least one window T follows it;
+  ingress_rate is then the least-squares slope of V over the steady part (m^3/s; m^2/s in 2D), NaN otherwise.
+
+IngressSampler wraps a scene's sampler (scenes.file_sampler.SceneFileSampler) and adds these metrics, and the
+fluid levels of two `depth` zones as heights (m along up), to what it reports."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+RATE_TOLERANCE = 0.1
+"""Relative band (of the final trailing rate) the ingress rate must stay in to count as steady."""
+
+
+def steady_since(t: np.ndarray, x: np.ndarray, tol: float) -> float:
+    """Earliest time of `t` (s) after which `x` stays within `tol` of its last value; NaN for an empty series."""
+    t, x = np.asarray(t, dtype=float), np.asarray(x, dtype=float)
+    if x.size == 0 or not math.isfinite(tol):
+        return float("nan")
+    off = np.flatnonzero(~(np.abs(x - x[-1]) <= tol))
+    return float(t[off[-1] + 1]) if off.size else float(t[0])
+
+
+def slope(t: np.ndarray, x: np.ndarray) -> float:
+    """Least-squares slope dx/dt of the samples (NaN with fewer than two distinct times)."""
+    t, x = np.asarray(t, dtype=float), np.asarray(x, dtype=float)
+    ok = np.isfinite(x)
+    if ok.sum() < 2 or np.ptp(t[ok]) <= 0.0:
+        return float("nan")
+    return float(np.polyfit(t[ok], x[ok], 1)[0])
+
+
+def trailing_rate(t: np.ndarray, v: np.ndarray, window: float) -> tuple[np.ndarray, np.ndarray]:
+    """(times, rates): (V(t) - V(t - window)) / window at every sample time t >= t[0] + window (V interpolated)."""
+    t, v = np.asarray(t, dtype=float), np.asarray(v, dtype=float)
+    keep = t >= t[0] + window - 1e-12
+    back = np.interp(t[keep] - window, t, v)
+    return t[keep], (v[keep] - back) / window
+
+
+@dataclass(frozen=True)
+class IngressRule:
+    """Which series the rule reads (zone names of the scene) and its window T (s)."""
+
+    front: str
+    cavity_inlet: str
+    window: float
+    levels: tuple = ()
+    """(zone name, height of its station along up (m)) of `depth` zones reported as levels."""
+
+
+def ingress_metrics(t: np.ndarray, series: dict, rule: IngressRule, l0: float, dim: int) -> dict[str, float]:
+    """The steady time, steady flag, ingress rate and levels of one run's series (module docstring)."""
+    t = np.asarray(t, dtype=float)
+    crossed = np.asarray(series[f"{rule.cavity_inlet}_crossed"], dtype=float)
+    depth = np.asarray(series[f"{rule.front}_depth"], dtype=float)
+    nan = float("nan")
+    t_front = steady_since(t, depth, l0)
+    t_rate = nan
+    if t.size >= 2 and t[-1] - t[0] >= 2.0 * rule.window:
+        tr, r = trailing_rate(t, crossed, rule.window)
+        t_rate = steady_since(tr, r, max(RATE_TOLERANCE * abs(r[-1]), l0**dim / rule.window))
+    t_steady = max(t_front, t_rate) if math.isfinite(t_rate) else nan
+    steady = math.isfinite(t_steady) and t[-1] - t_steady >= rule.window - 1e-12
+    part = t >= t_steady if steady else np.zeros(t.shape, dtype=bool)
+    out = {"ingress_volume": float(crossed[-1]), "ingress_steady_time_s": t_steady,
+           "ingress_steady": 1.0 if steady else 0.0,
+           "ingress_rate": slope(t[part], crossed[part]) if steady else nan}
+    for zone, station in rule.levels:
+        level = station + np.asarray(series[f"{zone}_depth"], dtype=float)
+        out[f"{zone}_m"] = float(level[-1])
+        series[f"{zone}_m"] = level
+    return out
+
+
+class IngressSampler:
+    """A scene sampler with the ingress metrics added (module docstring); everything else is the inner one's."""
+
+    def __init__(self, inner, rule: IngressRule, l0: float, dim: int):
+        self.inner, self.rule, self.l0, self.dim = inner, rule, l0, dim
+
+    @property
+    def rows(self):
+        return self.inner.rows
+
+    def sample(self, t, pos, vel, p, dirichlet, fluid):
+        self.inner.sample(t, pos, vel, p, dirichlet, fluid)
+
+    def finish(self, steps):
+        metrics, series = self.inner.finish(steps)
+        t = np.array([r[0] for r in self.inner.rows], dtype=float)
+        metrics.update(ingress_metrics(t, series, self.rule, self.l0, self.dim))
+        return metrics, series

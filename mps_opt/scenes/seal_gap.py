@@ -1,0 +1,235 @@
+"""The `seal_gap` scene: muddy water entering the seal gap of a crawler's lower roller (docs/seal.md).
+
+The screening model is the 2D meridional section (x along the roller axis, y up = radially inward at the seal's
+lowest point) of the gap between the static collar and the turning roller: a bath of mud outside, the gap of
+width w and length L, an empty, vented bearing cavity inside. Geometry, mud and zones are data:
+`mps_opt/data/scenes/seal_gap_2d.toml` is the default design; this scene reads it and re-lays the gap (width,
+length, labyrinth of steps or grooves, scenes.seal_geometry) and the bath level from its parameters. The mud is
+the fluid section (fluid.rho, fluid.nu = mu_p / rho, fluid.yield_stress of the regularised Bingham law with the
+implicit viscous step; defaults from the file); scene.static_ratio sets the yield stress from the static
+criterion instead.
+
+What rotation means here: the roller turns about the x axis, out of this plane, so its wall velocity in the
+plane is zero; the swirl of the mud in the gap is not represented. It enters the model only through the optional
+centrifugal body force of that swirl (scene.swirl_force) and through the numbers reported in the record's info
+(case()): rim speed, Reynolds and Froude numbers, and the Bingham number Bn = tau_y w / (mu_p U), which tells
+whether the swirl's shear alone would yield the mud in the gap (Bn < 1), a mechanism this section cannot show.
+
+The 3D section is not built yet (scene.dim = 3 is refused). Metrics: the file's zones (entrance and cavity_inlet
+flux, front penetration, cavity volume, bath and cavity levels) and the steady-state ingress metrics of
+scenes.ingress_metrics; each snapshot carries every particle's start_position and start_region (0 bath, 1 gap,
+2 cavity, -1 wall)."""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..kernel.params import ConfigError, param
+from ..kernel.particles import FLUID
+from . import register_scene
+from .base import SceneSetup
+from .file_schema import load_scene_file
+from .ingress_metrics import IngressRule, IngressSampler
+from .ingress_zone import PenetrationZone
+from .scene_file import LATTICE_PER_PARTICLE, build_scene
+from .seal_geometry import LABYRINTHS, SealLayout, layout_from_file
+
+SECTION_FILE = "seal_gap_2d"
+YIELD_RHEOLOGIES = ("bingham", "herschel_bulkley")
+
+
+@dataclass(frozen=True)
+class SealGapParams:
+    """One design and operating point of the seal gap; unset sizes are the file's (docs/seal.md)."""
+
+    dim: int = param(2, choices=(2, 3), doc="2: the meridional section (x axial, y up); 3: not built yet")
+    dh: float | None = param(None, lo=0.02, hi=0.25, optional=True,
+                             doc="l0 / w; unset = the file's 1/8 (8 particles across the gap; above 1/8 for quick "
+                                 "looks only)")
+    gap_width: float | None = param(None, lo=5e-4, hi=0.02, optional=True, unit="m",
+                                    doc="gap width w; unset = the file's 3 mm")
+    gap_length: float | None = param(None, lo=1e-3, hi=0.1, optional=True, unit="m",
+                                     doc="gap length L along the axis; unset = the file's 15 mm")
+    head: float | None = param(None, lo=-0.05, hi=0.1, optional=True, unit="m",
+                               doc="bath level above the gap's centre line (negative: the gap stands above the "
+                                   "bath); unset = the file's 20 mm")
+    labyrinth: str = param("none", choices=LABYRINTHS,
+                           doc="none, steps (the path rises towards the axis at each step) or grooves (square "
+                               "grooves in the collar over the gap)")
+    labyrinth_count: int = param(2, lo=1, hi=10, doc="number of steps or grooves")
+    labyrinth_depth: float = param(0.0015, lo=0.0, hi=0.02, lo_open=True, unit="m",
+                                   doc="steps: radial rise of each step; grooves: depth and width of each groove")
+    omega: float = param(11.0, lo=0.0, hi=1000.0, unit="rad/s",
+                         doc="roller speed (11 rad/s: 4 km/h on a 0.1 m tread radius); in 2D only through "
+                             "swirl_force and the reported numbers")
+    gap_radius: float = param(0.07, lo=0.005, hi=2.0, unit="m", doc="radius of the gap's centre line from the axis")
+    swirl_force: bool = param(False, choices=(True, False),
+                              doc="add the centrifugal acceleration (omega/2)^2 r, radially outward (-y), on the "
+                                  "fluid in the gap strip 0 <= x <= L (its swirl at the mean of the walls' speeds)")
+    static_ratio: float | None = param(None, lo=0.0, hi=1e3, lo_open=True, optional=True,
+                                       doc="S = rho g (head - rise) w / (2 tau_y L_path): sets fluid.yield_stress; "
+                                           "unset = fluid.yield_stress")
+    revolutions: float | None = param(None, lo=0.0, hi=1e4, lo_open=True, optional=True,
+                                      doc="run length in roller revolutions; unset = the file's end time (1 s)")
+    steady_window: float = param(0.1, lo=0.01, hi=0.5, doc="window T of the steady-state rule, share of the run")
+
+
+def yield_stress_for(static_ratio: float, rho: float, g: float, layout: SealLayout) -> float:
+    """tau_y (Pa) that puts the static criterion S = rho g (head - rise) w / (2 tau_y L_path) at `static_ratio`."""
+    return rho * g * layout.exit_head * layout.gap_width / (2.0 * static_ratio * layout.path_length)
+
+
+class SealGapScene:
+    name = "seal_gap"
+    Params = SealGapParams
+    warmup: dict = {"scene.dh": 0.25}
+    defaults: dict = {"source.beta": 0.64, "source.gamma": 0.15}
+    """The Kondo-Koshizuka source at the dam break's (0.64, 0.15): at beta = gamma = 1 the jet into the gap
+    blows up where it leaves the gap (measured: diverged at 0.05 s on the default design, Newtonian mud)."""
+
+    @staticmethod
+    def file():
+        return load_scene_file(SECTION_FILE)
+
+    @staticmethod
+    def layout(cfg) -> SealLayout:
+        """The design of cfg: the file's layout with the scene's sizes and labyrinth."""
+        p = cfg.scene
+        base = layout_from_file(SealGapScene.file())
+        sizes = {k: getattr(p, k) for k in ("gap_width", "gap_length", "head") if getattr(p, k) is not None}
+        return dataclasses.replace(base, **sizes, labyrinth=p.labyrinth,
+                                   count=p.labyrinth_count if p.labyrinth != "none" else 0,
+                                   depth=p.labyrinth_depth if p.labyrinth != "none" else 0.0)
+
+    @staticmethod
+    def spacing(cfg, layout: SealLayout) -> float:
+        """l0 (m): dh x w, or the file's l0 / w ratio times w when dh is unset."""
+        sf = SealGapScene.file()
+        dh = cfg.scene.dh if cfg.scene.dh is not None else sf.l0 / sf.length
+        return dh * layout.gap_width
+
+    def derived_defaults(self, cfg) -> dict:
+        """The file's mud, gravity and run settings (not its end time: end_time() gives it); the yield stress from
+        scene.static_ratio when set."""
+        sf = self.file()
+        out = {"fluid.gravity": sf.g, **{f"fluid.{k}": v for k, v in sf.fluid_properties.items()},
+               **{f"run.{k}": v for k, v in sf.run_defaults.items() if k != "end_time"}}
+        if cfg.scene.static_ratio is not None and self.layout(cfg).exit_head > 0.0:  # else check() refuses it
+            rho = out.get("fluid.rho", cfg.fluid.rho)
+            out["fluid.yield_stress"] = yield_stress_for(cfg.scene.static_ratio, rho, sf.g, self.layout(cfg))
+        return out
+
+    def end_time(self, cfg) -> float:
+        if cfg.scene.revolutions is not None:
+            return cfg.scene.revolutions * 2.0 * math.pi / cfg.scene.omega
+        return float(self.file().run_defaults.get("end_time", 1.0))
+
+    def check(self, cfg) -> None:
+        p, f = cfg.scene, cfg.fluid
+        if p.dim == 3:
+            raise ConfigError("scene.dim = 3: the 3D seal_gap scene is not built yet; the screening model is the 2D "
+                              "meridional section, scene.dim = 2 (docs/seal.md)")
+        layout = self.layout(cfg)
+        l0 = self.spacing(cfg, layout)
+        layout.check(l0, {"head": "scene.head", "depth": "scene.labyrinth_depth", "count": "scene.labyrinth_count"})
+        if p.revolutions is not None and p.omega <= 0.0:
+            raise ConfigError("scene.revolutions needs a turning roller: scene.omega > 0")
+        if p.static_ratio is not None:
+            if f.rheology not in YIELD_RHEOLOGIES:
+                raise ConfigError(f"scene.static_ratio needs a yield-stress mud: fluid.rheology = {f.rheology!r}; "
+                                  f"allowed {', '.join(YIELD_RHEOLOGIES)}")
+            if layout.exit_head <= 0.0:
+                raise ConfigError(f"scene.static_ratio: the bath level stands {layout.exit_head:.3g} m over the gap's "
+                                  "exit, no head to balance; give fluid.yield_stress instead")
+            want = yield_stress_for(p.static_ratio, f.rho, f.gravity, layout)
+            if not math.isclose(f.yield_stress, want, rel_tol=1e-9):
+                raise ConfigError(f"scene.static_ratio = {p.static_ratio!r} asks fluid.yield_stress = {want:.6g} Pa, "
+                                  f"but fluid.yield_stress = {f.yield_stress!r} is given; give one of them")
+        lo, hi = layout.domain(l0)
+        cells = math.prod(int(math.floor((b - a) / l0 + 1e-9)) + 1 for a, b in zip(lo, hi))
+        cap = LATTICE_PER_PARTICLE * cfg.run.max_particles
+        if cells > cap:
+            raise ConfigError(f"scene.dh = {p.dh!r}: {cells:.3g} lattice points, more than {LATTICE_PER_PARTICLE} x "
+                              f"run.max_particles = {cap:.3g}; use a coarser spacing or raise run.max_particles")
+
+    def case(self, cfg) -> dict:
+        """The design's sizes and non-dimensional numbers (for the record's info; docs/seal.md)."""
+        p, f = cfg.scene, cfg.fluid
+        lay = self.layout(cfg)
+        l0 = self.spacing(cfg, lay)
+        w, Lp, g, rho, nu, ty = lay.gap_width, lay.path_length, f.gravity, f.rho, f.nu, f.yield_stress
+        mu = rho * nu
+        U = p.omega * p.gap_radius
+        inf = float("inf")
+        drive = rho * g * lay.exit_head
+        k = 1.0 / lay.bath_width + 1.0 / lay.cavity_width
+        return {"gap_width_m": w, "gap_length_m": lay.gap_length, "path_length_m": Lp, "head_m": lay.head,
+                "exit_head_m": lay.exit_head, "labyrinth": lay.labyrinth, "labyrinth_count": lay.count,
+                "labyrinth_depth_m": lay.depth, "l0": l0, "gap_over_l0": w / l0, "dh": l0 / w,
+                "rim_speed_m_s": U, "reynolds_rim": U * w / nu if nu > 0 else inf,
+                "froude_rim": U * U / (g * p.gap_radius),
+                "bingham": ty * w / (mu * U) if U > 0 and mu > 0 else inf,
+                "static_ratio": drive * w / (2.0 * ty * Lp) if ty > 0 else inf,
+                "static_stop_m": drive * w / (2.0 * ty) if ty > 0 else inf,
+                "yield_stress_pa": ty, "plastic_viscosity_pa_s": mu,
+                "poiseuille_q_m2_s": w**3 * g * lay.exit_head / (12.0 * nu * Lp) if nu > 0 else inf,
+                "fill_time_s": 12.0 * nu * Lp / (g * w**3 * k),
+                "swirl_accel_m_s2": (0.5 * p.omega) ** 2 * p.gap_radius, "swirl_force": p.swirl_force}
+
+    def scene_file(self, cfg):
+        """(SceneFile, SealLayout, l0 in m) of cfg's design: the shipped file with its bodies, bath, zones and
+        domain re-laid from the layout."""
+        sf = self.file()
+        lay = self.layout(cfg)
+        l0 = self.spacing(cfg, lay)
+        collar, housing = sf.bodies[0], sf.bodies[1]
+        lo, hi = lay.domain(l0)
+        return dataclasses.replace(
+            sf, l0=l0, lo=lo, hi=hi, length=lay.gap_width,
+            bodies=(dataclasses.replace(collar, solid=lay.collar(l0)),
+                    dataclasses.replace(housing, solid=lay.housing(l0))),
+            fluids=(dataclasses.replace(sf.fluids[0], region=lay.bath(l0), level=lay.level),),
+            zones=lay.zones(l0, PenetrationZone)), lay, l0
+
+    def build(self, cfg) -> SceneSetup:
+        p = cfg.scene
+        sf, lay, l0 = self.scene_file(cfg)
+        scene = build_scene(sf, cfg, l0)
+        window = p.steady_window * cfg.run.end_time
+        rule = IngressRule(front="front", cavity_inlet="cavity_inlet", window=window,
+                           levels=(("bath_level", -lay.bath_depth), ("cavity_level", lay.rise)))
+        scene.sampler = IngressSampler(scene.sampler, rule, l0, 2)
+        region = np.where(scene.ptype == FLUID, lay.region_ids(scene.pos), -1).astype(np.int8)
+        scene.snapshot_fields = {"start_position": scene.pos.copy(), "start_region": region}
+        if p.swirl_force and p.omega > 0.0:
+            scene.body_force = SwirlForce(omega=0.5 * p.omega, axis_height=0.5 * lay.gap_width + p.gap_radius,
+                                          x0=0.0, x1=lay.gap_length)
+        scene.info.update(self.case(cfg))
+        scene.info["bath_level_m"] = lay.level
+        return scene
+
+
+@dataclass(frozen=True)
+class SwirlForce:
+    """Centrifugal acceleration (m/s^2) of mud swirling at `omega` (rad/s) about the roller axis, which runs along x
+    at height `axis_height` (m, above the section: the seal's lowest point): a = omega^2 r radially outward, i.e.
+    -y with r = axis_height - y, on the particles with x0 <= x <= x1 (the gap strip), zero elsewhere. A stand-in for
+    the swirl the 2D section cannot carry: in the axial gap it acts across the gap, along the path only in the
+    steps' radial passages (docs/seal.md)."""
+
+    omega: float
+    axis_height: float
+    x0: float
+    x1: float
+
+    def __call__(self, t, pos, vel, dt) -> np.ndarray:
+        a = np.zeros_like(pos)
+        inside = (pos[:, 0] >= self.x0) & (pos[:, 0] <= self.x1)
+        a[inside, 1] = -self.omega**2 * (self.axis_height - pos[inside, 1])
+        return a
+
+
+register_scene(SealGapScene())
