@@ -46,7 +46,7 @@ def oil_volume(info: dict) -> float:
 
 
 def rest_shares(info: dict, bins: int) -> np.ndarray:
-    """Exact oil share per slice at rest for the run's level (plain bore; weirs not subtracted)."""
+    """Exact oil share per slice at rest for the run's level (plain bore: for runs without a weir)."""
     v = lub.rest_slice_volumes(info["oil_level_m"], math.radians(info["theta_deg"]), info["radius_m"],
                                info["length_m"], info["shaft_radius_m"], bins=bins)
     return v / v.sum()
@@ -69,9 +69,13 @@ def run_table(df: pd.DataFrame, recs: dict) -> pd.DataFrame:
         rec = recs.get(r["key"]) or {}
         info, m, tm = rec.get("info") or {}, rec.get("metrics") or {}, rec.get("timings") or {}
         cfg = rec.get("config") or {}
-        row = {"group": r["group"], "weir": info.get("weir"), "sense": info.get("sense"),
-               "froude_r": info.get("froude_r"), "cos_theta_over_froude_r": info.get("cos_theta_over_froude_r"),
-               "fill": info.get("fill"), "seed": (cfg.get("run") or {}).get("seed"), "status": r["status"],
+        scene = cfg.get("scene") or {}
+        sense = info.get("sense", -1.0 if r.get("reverse") is True else 1.0)
+        row = {"group": r["group"], "weir": info.get("weir", r.get("weir", scene.get("weir"))), "sense": sense,
+               "froude_r": info.get("froude_r", r.get("froude_r")),
+               "cos_theta_over_froude_r": info.get("cos_theta_over_froude_r"),
+               "fill": info.get("fill", r.get("fill")), "seed": (cfg.get("run") or {}).get("seed", r.get("seed")),
+               "status": r["status"],
                "particles": tm.get("particles"), "steps": tm.get("steps"),
                "us_per_particle_step": tm.get("us_per_particle_step"), "run_s": tm.get("run_s"),
                "cpu_s_per_simulated_s": cost[i], "key": r["key"]}
@@ -80,7 +84,7 @@ def run_table(df: pd.DataFrame, recs: dict) -> pd.DataFrame:
                        upper_depth_mm=1e3 * (m.get("upper_depth_depth") or float("nan")),
                        coverage=m.get("film_coverage"), volume_ratio=m.get("volume_ratio"))
             shares = axial_shares(m)
-            if len(shares) and info.get("oil_level_m") is not None:
+            if len(shares) and info.get("oil_level_m") is not None and info.get("weir") == "none":
                 rest = rest_shares(info, len(shares))
                 row["upper_share_at_rest"] = float(rest[-2:].sum()) if len(rest) == 10 else float("nan")
             if r["group"] == "ring" and len(shares):
