@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["final_fluid_profile", "write_last_state"]
+__all__ = ["final_fluid_profile", "write_last_state", "write_last_states"]
 
 
 def final_fluid_profile(t: float, pos: np.ndarray, vel: np.ndarray) -> dict:
@@ -31,3 +31,17 @@ def write_last_state(out: Path, stem: str, profile: dict, l0: float, title: str 
     write_vtu(out / f"{stem}.vtu", pos, {"velocity": vel, "speed": np.sqrt((vel**2).sum(axis=1))})
     write_pvd(out / f"{stem}.pvd", [(profile["t"], f"{stem}.vtu")])
     return snapshot_surface(out, stem, pos, vel, np.ones(len(pos), dtype=bool), l0, title=title)
+
+
+def write_last_states(items, out: Path, relative_to: Path) -> list[str]:
+    """write_last_state for each (stem, record, title) whose record's profiles hold a final_fluid; returns the
+    PNG paths relative to `relative_to` (a report folder)."""
+    pngs = []
+    for stem, rec, title in items:
+        last = ((rec or {}).get("profiles") or {}).get("final_fluid")
+        if not last:
+            continue
+        surf = write_last_state(out, stem, last, rec["info"]["l0"], title=title)
+        if surf and surf.get("png"):
+            pngs.append(str(Path(surf["png"]).relative_to(relative_to)))
+    return pngs

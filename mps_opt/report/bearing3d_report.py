@@ -153,53 +153,43 @@ def _share_figure(table: pd.DataFrame, rep: Path) -> str | None:
     return str(save(fig, rep / "upper_share.png").name)
 
 
-def _profile_figure(table: pd.DataFrame, recs: dict, rep: Path) -> str | None:
+def _per_speed(table: pd.DataFrame, recs: dict, rep: Path, name: str, draw, xlabel: str, ylabel: str) -> str | None:
+    """One panel per speed of the weir runs from lattice starts; draw(ax, row, record) plots one run."""
     ok = table[(table["status"] == "ok") & (table["group"] != "ring") & table["seed"].isna()]
     speeds = sorted(ok["froude_r"].unique())
     if not speeds:
         return None
     fig, axes = new_figure(1, len(speeds), panel=(3.8, 3.2))
     for ax, fr in zip(axes[0], speeds):
-        drawn_rest = False
-        for _, row in ok[ok["froude_r"] == fr].iterrows():
-            rec = recs[row["key"]]
-            m, info = rec["metrics"], rec["info"]
-            s = axial_shares(m)
-            z = slice_centres(info["length_m"], len(s)) + 0.5 * info["length_m"]
-            c, mk, label = _style(row["weir"], row["sense"])
-            ax.plot(z / info["radius_m"], s, mk + "-", color=c, label=label, ms=4)
-            if row["weir"] == "none" and not drawn_rest:
-                ax.plot(z / info["radius_m"], rest_shares(info, len(s)), "k:", lw=1, label="at rest (exact)")
-                drawn_rest = True
+        for _, row in ok[ok["froude_r"] == fr].sort_values("weir", key=lambda w: w != "none").iterrows():
+            draw(ax, row, recs[row["key"]])
         ax.set_title(f"Fr_R {fr:g}", fontsize=9)
-        ax.set_xlabel("z / R (up the slope)")
-        ax.set_ylabel("oil share per slice")
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=6)
-    return str(save(fig, rep / "axial_profiles.png").name)
+    return str(save(fig, rep / name).name)
 
 
-def _time_figure(table: pd.DataFrame, recs: dict, rep: Path) -> str | None:
-    ok = table[(table["status"] == "ok") & (table["group"] != "ring") & table["seed"].isna()]
-    speeds = sorted(ok["froude_r"].unique())
-    if not speeds:
-        return None
-    fig, axes = new_figure(1, len(speeds), panel=(3.8, 3.0))
-    for ax, fr in zip(axes[0], speeds):
-        for _, row in ok[ok["froude_r"] == fr].iterrows():
-            series = (recs[row["key"]].get("profiles") or {}).get("shares") or {}
-            if "upper_share" not in series:
-                continue
-            info = recs[row["key"]]["info"]
-            rev = np.asarray(series["t"]) * info["omega_rad_s"] / (2.0 * math.pi)
-            c, _, label = _style(row["weir"], row["sense"])
-            ax.plot(rev, series["upper_share"], "-", color=c, lw=1, label=label)
-        ax.set_title(f"Fr_R {fr:g}", fontsize=9)
-        ax.set_xlabel("revolutions")
-        ax.set_ylabel("upper-zone oil share")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=6)
-    return str(save(fig, rep / "upper_share_time.png").name)
+def _draw_profile(ax, row, rec) -> None:
+    """Oil share per slice of one run; the exact pool at rest beside the plain bore's."""
+    m, info = rec["metrics"], rec["info"]
+    s = axial_shares(m)
+    z = slice_centres(info["length_m"], len(s)) + 0.5 * info["length_m"]
+    c, mk, label = _style(row["weir"], row["sense"])
+    ax.plot(z / info["radius_m"], s, mk + "-", color=c, label=label, ms=4)
+    if row["weir"] == "none":
+        ax.plot(z / info["radius_m"], rest_shares(info, len(s)), "k:", lw=1, label="at rest (exact)")
+
+
+def _draw_share_series(ax, row, rec) -> None:
+    """Upper-zone share against revolutions of one run (the record's shares series)."""
+    series = (rec.get("profiles") or {}).get("shares") or {}
+    if "upper_share" not in series:
+        return
+    rev = np.asarray(series["t"]) * rec["info"]["omega_rad_s"] / (2.0 * math.pi)
+    c, _, label = _style(row["weir"], row["sense"])
+    ax.plot(rev, series["upper_share"], "-", color=c, lw=1, label=label)
 
 
 def _ring_figure(table: pd.DataFrame, recs: dict, rep: Path) -> str | None:
@@ -232,22 +222,16 @@ def _ring_figure(table: pd.DataFrame, recs: dict, rep: Path) -> str | None:
 def write_last_states(table: pd.DataFrame, recs: dict, rep: Path) -> list[str]:
     """Per run with a final_fluid profile: VTU + PVD of the last state and a free-surface PNG (io.last_state);
     returns the PNG paths relative to the report folder."""
-    from mps_opt.io.last_state import write_last_state
+    from mps_opt.io.last_state import write_last_states as write
 
-    pngs = []
+    items = []
     for _, row in table[table["status"] == "ok"].iterrows():
-        rec = recs[row["key"]]
-        last = (rec.get("profiles") or {}).get("final_fluid")
-        if not last:
-            continue
         seed = "" if pd.isna(row["seed"]) else f"_seed{int(row['seed'])}"
         stem = (f"{row['group']}_{row['weir']}{'_reversed' if (row['sense'] or 1) < 0 else ''}"
                 f"_fr{row['froude_r']:g}{seed}")
-        surf = write_last_state(rep / "last_state", stem, last, rec["info"]["l0"],
-                                title=f"{row['weir']}, Fr_R {row['froude_r']:g}, t = {last['t']:.2f} s")
-        if surf and surf.get("png"):
-            pngs.append(str(Path(surf["png"]).relative_to(rep)))
-    return pngs
+        t = (((recs.get(row["key"]) or {}).get("profiles") or {}).get("final_fluid") or {}).get("t", float("nan"))
+        items.append((stem, recs.get(row["key"]), f"{row['weir']}, Fr_R {row['froude_r']:g}, t = {t:.2f} s"))
+    return write(items, rep / "last_state", rep)
 
 
 @register_report("bearing3d")
@@ -259,7 +243,11 @@ def bearing3d_report(df: pd.DataFrame, camp, recs: dict, out: Path) -> dict[str,
     table.to_csv(rep / "bearing3d_table.csv", index=False)
     effects = weir_effects(table)
     effects.to_csv(rep / "weir_effects.csv", index=False)
-    figs = [f for f in (_share_figure(table, rep), _profile_figure(table, recs, rep), _time_figure(table, recs, rep),
+    figs = [f for f in (_share_figure(table, rep),
+                        _per_speed(table, recs, rep, "axial_profiles.png", _draw_profile, "z / R (up the slope)",
+                                   "oil share per slice"),
+                        _per_speed(table, recs, rep, "upper_share_time.png", _draw_share_series, "revolutions",
+                                   "upper-zone oil share"),
                         _ring_figure(table, recs, rep)) if f]
     pngs = write_last_states(table, recs, rep)
     shown = table.drop(columns=["key"])

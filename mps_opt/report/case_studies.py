@@ -56,20 +56,11 @@ def pareto_front(cost: np.ndarray, error: np.ndarray) -> np.ndarray:
 
 def _last_state_surfaces(df: pd.DataFrame, recs: dict, rep: Path) -> list[str]:
     """Free-surface PNGs (and VTU/PVD/VTP) of the 3D runs whose records keep their last state (io.last_state)."""
-    from mps_opt.io.last_state import write_last_state
+    from mps_opt.io.last_state import write_last_states
 
-    pngs = []
-    for _, row in df.iterrows():
-        rec = recs.get(row["key"]) or {}
-        last = (rec.get("profiles") or {}).get("final_fluid")
-        if not last:
-            continue
-        stem = f"{row['group']}_{row['method']}_fr{row['froude']:g}_dD{row['dD']:g}"
-        surf = write_last_state(rep / "last_state", stem, last, rec["info"]["l0"],
-                                title=f"{row['method']}, Fr {row['froude']:g}, d/D {row['dD']:g}")
-        if surf and surf.get("png"):
-            pngs.append(str(Path(surf["png"]).relative_to(rep)))
-    return pngs
+    items = [(f"{row['group']}_{row['method']}_fr{row['froude']:g}_dD{row['dD']:g}", recs.get(row["key"]),
+              f"{row['method']}, Fr {row['froude']:g}, d/D {row['dD']:g}") for _, row in df.iterrows()]
+    return write_last_states(items, rep / "last_state", rep)
 
 
 @register_report("rotating")
