@@ -1,7 +1,8 @@
 """The `bearing3d` report: the inclined 3D roller, weir against weir, and the fast-rotation oil ring.
 
-Per run (table): weir, sense of rotation (+1 anticlockwise seen from the upper end), Fr_R, seed, the oil shares of
-the upper and lower bearing zones (window means), the upper pool depth, the bore's coverage, the volume ratio and
+Per run (table): weir, sense of rotation (+1 anticlockwise seen from the upper end), Fr_R, seed, the upper zone's
+oil share at the start (the same oil charge sits differently around each weir) and the oil shares of the upper and
+lower bearing zones (window means), the upper pool depth, the bore's coverage, the volume ratio and
 the cost. The weir comparison per speed: each weir's upper share minus the plain bore's, against the run-to-run
 scatter (the same case from a jittered start, run.seed); an effect counts only when it exceeds the scatter. The
 ring check (runs of the group `ring`): the ring's inner radius by slice (axial zone) against lubrication
@@ -80,7 +81,9 @@ def run_table(df: pd.DataFrame, recs: dict) -> pd.DataFrame:
                "us_per_particle_step": tm.get("us_per_particle_step"), "run_s": tm.get("run_s"),
                "cpu_s_per_simulated_s": cost[i], "key": r["key"]}
         if r["status"] == "ok" and m:
-            row.update(upper_share=m.get("upper_volume_share"), lower_share=m.get("lower_volume_share"),
+            start = ((rec.get("profiles") or {}).get("shares") or {}).get("upper_share") or [float("nan")]
+            row.update(upper_share_start=start[0], upper_share=m.get("upper_volume_share"),
+                       lower_share=m.get("lower_volume_share"),
                        upper_depth_mm=1e3 * (m.get("upper_depth_depth") or float("nan")),
                        coverage=m.get("film_coverage"), volume_ratio=m.get("volume_ratio"))
             shares = axial_shares(m)
