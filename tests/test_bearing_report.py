@@ -35,3 +35,25 @@ def test_table_reads_the_film_error_and_the_regimes(tmp_path):
     summary = bearing_report(df, _Camp(), recs, tmp_path)
     assert {"film_profiles.png", "regime.png"} <= set(summary["figures"])
     assert (tmp_path / "report" / "index.md").read_text().count("|") > 10
+
+
+def test_weir_effects_split_the_spiral_into_pumping_and_damming():
+    """weir_effects compares each weir with the plain bore at its speed and against the replicate scatter;
+    spiral_split's parts rebuild both spiral runs: forward = none + damming + pumping, reversed = none + damming -
+    pumping."""
+    import pandas as pd
+
+    from mps_opt.report.bearing3d_report import spiral_split, weir_effects
+
+    rows = [("weirs", "none", 1.0, 3.0, None, 0.06), ("weirs", "spiral", 1.0, 3.0, None, 0.12),
+            ("reversed", "spiral", -1.0, 3.0, None, 0.09), ("scatter", "none", 1.0, 3.0, 1, 0.065),
+            ("scatter", "spiral", 1.0, 3.0, 1, 0.118), ("weirs", "annular", 1.0, 3.0, None, 0.062)]
+    table = pd.DataFrame([{"group": g, "weir": w, "sense": s, "froude_r": f, "seed": sd, "upper_share": u,
+                           "status": "ok"} for g, w, s, f, sd, u in rows])
+    eff = weir_effects(table).set_index(["weir", "sense"])
+    assert eff.loc[("spiral", 1.0), "difference"] == pytest.approx(0.06)
+    assert eff.loc[("spiral", 1.0), "scatter"] == pytest.approx(0.005)  # the larger replicate gap (none's)
+    assert bool(eff.loc[("spiral", 1.0), "exceeds_scatter"]) and not bool(eff.loc[("annular", 1.0), "exceeds_scatter"])
+    split = spiral_split(eff.reset_index()).iloc[0]
+    assert split["no_weir"] + split["damming"] + split["pumping"] == pytest.approx(0.12)
+    assert split["no_weir"] + split["damming"] - split["pumping"] == pytest.approx(0.09)

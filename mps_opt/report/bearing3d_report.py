@@ -4,7 +4,8 @@ Per run (table): weir, sense of rotation (+1 anticlockwise seen from the upper e
 oil share at the start (the same oil charge sits differently around each weir) and the oil shares of the upper and
 lower bearing zones (window means), the upper pool depth, the bore's coverage, the volume ratio and
 the cost. The weir comparison per speed: each weir's upper share minus the plain bore's, against the run-to-run
-scatter (the same case from a jittered start, run.seed); an effect counts only when it exceeds the scatter. The
+scatter (the same case from a jittered start, run.seed); an effect counts only when it exceeds the scatter; the
+spiral's effect split into pumping (half the forward-minus-reversed difference) and damming (the rest). The
 ring check (runs of the group `ring`): the ring's inner radius by slice (axial zone) against lubrication
 .ring_inner_radius, the residual RMS (/l0) against cos(theta)/Fr_R. Figures: upper share against Fr_R per weir,
 axial oil profiles (with the exact profile at rest), upper share against time, the ring profiles, and per run the
@@ -123,6 +124,21 @@ def weir_effects(table: pd.DataFrame) -> pd.DataFrame:
             rows.append({"froude_r": fr, "weir": weir, "sense": sense, "upper_share": float(g["upper_share"].iloc[0]),
                          "no_weir_upper_share": b, "difference": d, "scatter": scatter,
                          "exceeds_scatter": bool(abs(d) > scatter) if np.isfinite(scatter) else None})
+    return pd.DataFrame(rows)
+
+
+def spiral_split(effects: pd.DataFrame) -> pd.DataFrame:
+    """Per speed, the spiral's effect on the upper share split into its pumping part (forward - reversed) / 2,
+    which changes sign with the rotation, and its damming part (forward + reversed) / 2 - no weir, which does not."""
+    rows = []
+    for fr, g in effects[effects["weir"] == "spiral"].groupby("froude_r"):
+        fwd, rev = g[g["sense"] > 0], g[g["sense"] < 0]
+        if fwd.empty or rev.empty:
+            continue
+        f, r = float(fwd["upper_share"].iloc[0]), float(rev["upper_share"].iloc[0])
+        base, scatter = float(fwd["no_weir_upper_share"].iloc[0]), float(fwd["scatter"].iloc[0])
+        rows.append({"froude_r": fr, "forward": f, "reversed": r, "no_weir": base, "pumping": 0.5 * (f - r),
+                     "damming": 0.5 * (f + r) - base, "scatter": scatter})
     return pd.DataFrame(rows)
 
 
@@ -246,6 +262,7 @@ def bearing3d_report(df: pd.DataFrame, camp, recs: dict, out: Path) -> dict[str,
     table.to_csv(rep / "bearing3d_table.csv", index=False)
     effects = weir_effects(table)
     effects.to_csv(rep / "weir_effects.csv", index=False)
+    split = spiral_split(effects) if len(effects) else pd.DataFrame()
     figs = [f for f in (_share_figure(table, rep),
                         _per_speed(table, recs, rep, "axial_profiles.png", _draw_profile, "z / R (up the slope)",
                                    "oil share per slice"),
@@ -256,11 +273,14 @@ def bearing3d_report(df: pd.DataFrame, camp, recs: dict, out: Path) -> dict[str,
     shown = table.drop(columns=["key"])
     text = [f"# {camp.name}: oil in the inclined 3D roller", "", camp.description, "", _md_table(shown), "",
             "## Weir against no weir (upper-zone oil share)", "",
-            _md_table(effects) if len(effects) else "(no pairs yet)", ""]
+            _md_table(effects) if len(effects) else "(no pairs yet)", "",
+            "## The spiral: pumping (changes sign with the rotation) and damming (does not)", "",
+            _md_table(split) if len(split) else "(needs the forward and the reversed spiral)", ""]
     text += [f"![{f}]({f})" for f in figs]
     text += ["", "## Last states (free surface, coloured by speed; VTU/PVD beside each PNG)", ""]
     text += [f"![{p}]({p})" for p in pngs]
     (rep / "index.md").write_text("\n".join(text) + "\n")
     return {"table": table.replace({np.nan: None}).to_dict(orient="records"),
-            "weir_effects": effects.replace({np.nan: None}).to_dict(orient="records"), "figures": figs,
+            "weir_effects": effects.replace({np.nan: None}).to_dict(orient="records"),
+            "spiral_split": split.replace({np.nan: None}).to_dict(orient="records"), "figures": figs,
             "last_states": pngs}
