@@ -309,3 +309,4 @@ from mps_opt.report import still_water_shapes  # noqa: E402,F401  (registers the
 from mps_opt.report import method_comparison  # noqa: E402,F401  (registers the method_comparison report)
 from mps_opt.report import bearing_report  # noqa: E402,F401  (registers the bearing report)
 from mps_opt.report import bearing3d_report  # noqa: E402,F401  (registers the bearing3d report)
+from mps_opt.report import seal_report  # noqa: E402,F401  (registers the seal report)

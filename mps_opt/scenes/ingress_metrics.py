@@ -14,7 +14,10 @@ run became steady:
   ingress_rate is then the least-squares slope of V over the steady part (m^3/s; m^2/s in 2D), NaN otherwise.
 
 IngressSampler wraps a scene's sampler (scenes.file_sampler.SceneFileSampler) and adds these metrics, and the
-fluid levels of two `depth` zones as heights (m along up), to what it reports."""
+fluid levels of two `depth` zones as heights (m along up), to what it reports. The record keeps no time series,
+so it also adds the ingress series to the record's profiles (`ingress`: t, every flux zone's `crossed` volume and
+the front's depth; at most PROFILE_POINTS samples, evenly thinned, the last kept), enough for a study's report to
+draw ingress against time."""
 from __future__ import annotations
 
 import math
@@ -24,6 +27,9 @@ import numpy as np
 
 RATE_TOLERANCE = 0.1
 """Relative band (of the final trailing rate) the ingress rate must stay in to count as steady."""
+
+PROFILE_POINTS = 201
+"""Largest number of samples of the ingress series kept in the record's profiles (the record stays small)."""
 
 
 def steady_since(t: np.ndarray, x: np.ndarray, tol: float) -> float:
@@ -105,3 +111,23 @@ class IngressSampler:
         t = np.array([r[0] for r in self.inner.rows], dtype=float)
         metrics.update(ingress_metrics(t, series, self.rule, self.l0, self.dim))
         return metrics, series
+
+    def profiles(self) -> dict:
+        """The inner sampler's profiles and `ingress`: t (s), `<zone>_crossed` of every flux zone (m^3; m^2 in 2D)
+        and `<front>_depth` (m), thinned to at most PROFILE_POINTS samples (module docstring)."""
+        out = dict(self.inner.profiles()) if hasattr(self.inner, "profiles") else {}
+        rows = self.inner.rows
+        if not rows:
+            return out
+        n = len(rows)
+        keep = np.unique(np.r_[np.arange(0, n, max(1, math.ceil(n / (PROFILE_POINTS - 1)))), n - 1])
+        zone_rows = getattr(self.inner, "zone_rows", {})
+        series = {"t": [round(float(rows[i][0]), 6) for i in keep]}
+        for name, zr in zone_rows.items():
+            if zr and "crossed" in zr[0]:
+                series[f"{name}_crossed"] = [float(f"{zr[i]['crossed']:.5g}") for i in keep]
+        front = zone_rows.get(self.rule.front)
+        if front:
+            series[f"{self.rule.front}_depth"] = [float(f"{front[i]['depth']:.5g}") for i in keep]
+        out["ingress"] = series
+        return out
