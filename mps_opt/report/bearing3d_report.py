@@ -7,7 +7,7 @@ the cost. The weir comparison per speed: each weir's upper share minus the plain
 scatter (the same case from a jittered start, run.seed); an effect counts only when it exceeds the scatter; the
 spiral's effect split into pumping (half the forward-minus-reversed difference) and damming (the rest). The
 ring check (runs of the group `ring`): the ring's inner radius by slice (axial zone) against lubrication
-.ring_inner_radius, the residual RMS (/l0) against cos(theta)/Fr_R. Figures: upper share against Fr_R per weir,
+.ring_inner_radius, the residual RMS (/l0; also without the slices at the end covers) against cos(theta)/Fr_R. Figures: upper share against Fr_R per weir,
 axial oil profiles (with the exact profile at rest), upper share against time, the ring profiles, and per run the
 last state (records' final_fluid) as a VTU + PVD (ParaView) and a free-surface PNG (io.isosurface)."""
 from __future__ import annotations
@@ -94,7 +94,8 @@ def run_table(df: pd.DataFrame, recs: dict) -> pd.DataFrame:
             if r["group"] == "ring" and len(shares):
                 res = ring_radii(m) - ring_theory(info, m, len(shares))
                 row.update(ring_rms_over_l0=float(np.sqrt(np.nanmean(res**2))) / info["l0"],
-                           ring_rms_over_R=float(np.sqrt(np.nanmean(res**2))) / info["radius_m"])
+                           ring_rms_over_R=float(np.sqrt(np.nanmean(res**2))) / info["radius_m"],
+                           ring_rms_inner_over_l0=float(np.sqrt(np.nanmean(res[1:-1] ** 2))) / info["l0"])
         elif r["status"] == "diverged":
             row["reason"] = rec.get("reason")
         rows.append(row)
@@ -230,7 +231,13 @@ def _ring_figure(table: pd.DataFrame, recs: dict, rep: Path) -> str | None:
     axes[0][0].set_ylabel("ring inner radius r_i / R")
     axes[0][0].set_title("MPS (points), equipotential ring (lines)", fontsize=9)
     axes[0][0].legend(fontsize=6)
-    axes[0][1].loglog(ring["cos_theta_over_froude_r"], ring["ring_rms_over_l0"], "o-")
+    axes[0][1].loglog(ring["cos_theta_over_froude_r"], ring["ring_rms_over_l0"], "o-", label="all slices")
+    axes[0][1].loglog(ring["cos_theta_over_froude_r"], ring["ring_rms_inner_over_l0"], "s--",
+                      label="without the end slices")
+    axes[0][1].legend(fontsize=6)
+    xs = sorted(ring["cos_theta_over_froude_r"])
+    axes[0][1].set_xticks(xs, [f"{x:.2g}" for x in xs], minor=False)
+    axes[0][1].set_xticks([], minor=True)
     axes[0][1].set_xlabel("cos(theta) / Fr_R")
     axes[0][1].set_ylabel("RMS of r_i against the ring (/ l0)")
     for ax in axes[0]:
