@@ -1,4 +1,4 @@
-"""The adaptive design (mps_opt.study.adaptive) on synthetic problems with a known feasible region and optimum,
+"""The adaptive design (mps_opt.analysis.adaptive) on synthetic problems with a known feasible region and optimum,
 its replay after a kill, its stop rule and budget, its settings refused by name, and a study with
 ``design = "adaptive"`` end to end through run_study on the fake still-water run (rerun: nothing computed;
 ``report DIR``: the same points replayed from the records).
@@ -26,7 +26,7 @@ from mps_opt.analysis.select import feasible_mask
 from mps_opt.runs.driver import run_designs
 from mps_opt.runs.executors import SerialExecutor
 from mps_opt.runs.store import RunStore
-from mps_opt.study.adaptive import (
+from mps_opt.analysis.adaptive import (
     Criteria, Observation, _fit, _grid, _table, expected_feasibility, expected_improvement, initial_design,
     next_points,
 )

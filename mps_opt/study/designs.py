@@ -5,7 +5,7 @@
 * ``sobol``  scrambled Sobol' sequence of ``design_size`` points over ``[study.ranges]`` (``seed``; a power
              of two keeps its balance properties);
 * ``points`` the explicit ``study.points`` (columns named by ``study.inputs``, default beta, gamma);
-* ``adaptive`` a sequential design over ``[study.ranges]`` (mps_opt.study.adaptive): its ``build`` is the
+* ``adaptive`` a sequential design over ``[study.ranges]`` (mps_opt.analysis.adaptive): its ``build`` is the
              initial scrambled Sobol' design of ``[study.adaptive] initial_size`` points (``seed``); the
              sweep then adds batches chosen on the response surfaces until its stop rule fires.
 
@@ -114,7 +114,7 @@ DESIGNS: Mapping[str, Design] = MappingProxyType({
     "points": Design("points", "points", False, False, _points, "the explicit study.points"),
     "adaptive": Design("adaptive", "ranges", False, True, _sampled(lambda d, s: _qmc("sobol", d, s)),
                        "sequential design over [study.ranges]: initial Sobol' points, then batches chosen on "
-                       "the surfaces (mps_opt.study.adaptive)", sequential=True),
+                       "the surfaces (mps_opt.analysis.adaptive)", sequential=True),
 })
 """Design name -> Design; read-only."""
 

@@ -1,5 +1,5 @@
 """An adaptive study over its run store: run the current design points (every resolution), read their records
-back as observations, ask mps_opt.study.adaptive.next_points for the next batch, add it, and repeat until the
+back as observations, ask mps_opt.analysis.adaptive.next_points for the next batch, add it, and repeat until the
 design stops. Without a run function the same loop only reads (``report DIR``): it replays the decisions from
 the stored records, so it rebuilds the point list the sweep ran, simulating nothing. A batch whose records are
 missing (lost runs, a killed sweep) ends the loop there; the next sweep computes them and carries on.
@@ -16,7 +16,7 @@ from mps_opt import SOLVER_VERSION
 from mps_opt.analysis.rows import USABLE
 from mps_opt.runs.results import gather_results
 from mps_opt.runs.store import RunStore
-from mps_opt.study.adaptive import Criteria, Observation, Step, next_points
+from mps_opt.analysis.adaptive import Criteria, Observation, Step, next_points
 from mps_opt.study.criteria import parse_thresholds
 from mps_opt.study.definition import Study, expand, resolution_label
 
