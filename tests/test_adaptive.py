@@ -20,7 +20,7 @@ from scipy.integrate import quad
 from scipy.stats import norm
 from threadpoolctl import threadpool_limits
 
-from fake_runs import fake_still_water
+from fake_runs import _TWO_OBJECTIVES, fake_still_water
 from mps_opt import SOLVER_VERSION
 from mps_opt.analysis.select import feasible_mask
 from mps_opt.runs.driver import run_designs
@@ -242,13 +242,7 @@ max_runs = 14
 "run.end_time" = 0.1
 [surrogate]
 restarts = 0
-[surrogate.objectives.gradient_error_pct]
-log = true
-clip = 100.0
-[surrogate.objectives.pressure_std_pct]
-log = true
-clip = 100.0
-[filter]
+""" + _TWO_OBJECTIVES + """[filter]
 gradient_error_pct = "< 0.3"
 [select]
 score = "pressure_std_pct"

@@ -161,9 +161,8 @@ def _share_figure(table: pd.DataFrame, rep: Path) -> str | None:
         if len(seeded):
             ax.plot(seeded["froude_r"], seeded["upper_share"], mk, color=c, mfc="none", ms=8,
                     label=label + " (jittered start)")
-    rest = ok["upper_share_at_rest"].dropna() if "upper_share_at_rest" in ok else pd.Series(dtype=float)
-    none_rest = ok[(ok["weir"] == "none")]["upper_share_at_rest"].dropna() if "upper_share_at_rest" in ok else rest
-    if len(none_rest):
+    none_rest = ok["upper_share_at_rest"].dropna() if "upper_share_at_rest" in ok else pd.Series(dtype=float)
+    if len(none_rest):  # only plain-bore runs carry it (run_table)
         ax.axhline(float(none_rest.iloc[0]), color="k", ls=":", lw=0.8, label="at rest (exact, no weir)")
     ax.set_xscale("log")
     ax.set_xlabel("Fr_R = omega^2 R / g")

@@ -156,8 +156,9 @@ class RollerBearingScene:
         """3D-only settings refused in 2D; the ribs must leave a gap to the shaft and the spiral's turns apart."""
         p = cfg.scene
         if p.dim == 2:
-            for key, default in (("weir", "none"), ("reverse", False), ("theta_deg", 15.0)):
-                if getattr(p, key) != default:
+            defaults = {f.name: f.default for f in dataclasses.fields(RollerBearingParams)}
+            for key in ("weir", "reverse", "theta_deg"):
+                if getattr(p, key) != defaults[key]:
                     raise ConfigError(f"scene.{key} = {getattr(p, key)!r}: a 3D setting; the 2D section has no "
                                       f"axis, weir or sense of rotation (set scene.dim = 3)")
             return
@@ -216,8 +217,10 @@ class RollerBearingScene:
         if p.dim == 2:
             level = pool_level(R, p.fill)
         else:  # the same oil charge whatever the weir: fill x the plain annulus' lattice points
-            plain = free_heights(dataclasses.replace(sf, bodies=(roller,) + sf.bodies[1:]), l0, cfg.kernel)
-            level = lattice_level(free_heights(sf, l0, cfg.kernel), int(round(p.fill * plain.size)), l0)
+            heights = free_heights(sf, l0, cfg.kernel)
+            plain = free_heights(dataclasses.replace(sf, bodies=(roller,) + sf.bodies[1:]), l0, cfg.kernel) \
+                if solid is not roller.solid else heights
+            level = lattice_level(heights, int(round(p.fill * plain.size)), l0)
         sf = dataclasses.replace(sf, fluids=(dataclasses.replace(sf.fluids[0], level=level),) + sf.fluids[1:])
         scene = build_scene(sf, cfg, l0, final_state=p.dim == 3)
         scene.info.update(self.case(cfg))
