@@ -61,7 +61,11 @@ class FluidConfig:
                                         doc="preconditioner of the implicit viscous CG")
 
     def __post_init__(self):
-        validate(self, "fluid")  # ranges first, so a bad value is named before the combination is judged
+        validate(self, "fluid")
+
+    def check_combination(self) -> None:
+        """The fields' joint constraint, judged once the scene's derived defaults are in (resolve): a scene file
+        may supply viscosity_scheme = implicit for the yield-stress mud a user names."""
         if self.rheology != "newtonian" and self.viscosity_scheme != "implicit":
             raise ConfigError(f"fluid.rheology = {self.rheology!r} needs fluid.viscosity_scheme = 'implicit' (the "
                               "explicit step has one constant viscosity); allowed with 'explicit': newtonian")
@@ -323,6 +327,7 @@ def resolve(scene: str, overrides: Mapping[str, Any] | None = None, source: str 
     cfg = Config(scene_name=scene, scene=scene_obj, source_name=src_name, source=source_obj, **sections,
                  method_name=method)
     cfg = _derived_defaults(cfg, SCENES[scene], explicit | set(method_values))
+    cfg.fluid.check_combination()
     SCENES[scene].check(cfg)
     check_budget(cfg)
     if cfg.run.end_time is None:

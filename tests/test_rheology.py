@@ -154,6 +154,9 @@ def test_yield_stress_fluid_needs_the_implicit_step():
     cfg = resolve("still_water", {"fluid.rheology": "bingham", "fluid.yield_stress": 10.0,
                                   "fluid.viscosity_scheme": "implicit", "fluid.nu": 10.0})
     assert cfg.fluid.rheology == "bingham" and cfg.fluid.nu == 10.0
+    # judged after the scene's own defaults: the seal scene's file supplies the implicit step for its mud
+    seal = resolve("seal_gap", {"fluid.rheology": "bingham", "fluid.yield_stress": 10.0})
+    assert seal.fluid.viscosity_scheme == "implicit" and seal.fluid.yield_stress == 10.0
 
 
 def test_defaults_keep_the_explicit_newtonian_step():
