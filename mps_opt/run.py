@@ -60,10 +60,10 @@ def _clean(d):
     return d
 
 
-def kernel_setup(cfg: Config, l0: float, dim: int, nu: float | None = None, gravity=None):
+def kernel_setup(cfg: Config, l0: float, dim: int, nu: float | None = None, gravity=None, period=()):
     """KernelSetup (resolved numerical constants) for a config and particle spacing l0 (m); nu (m^2/s)
-    replaces fluid.nu when a scene imposes it, and gravity (m/s^2, dim components) the default vector
-    fluid.gravity along -z."""
+    replaces fluid.nu when a scene imposes it, gravity (m/s^2, dim components) the default vector
+    fluid.gravity along -z, and period (m per axis, 0 = not periodic) makes the kernel's box periodic."""
     from .kernel.solvers import USES_AGGREGATES
     from .kernel.timestep import KernelSetup
 
@@ -81,7 +81,8 @@ def kernel_setup(cfg: Config, l0: float, dim: int, nu: float | None = None, grav
         aggregate_size=s.aggregate_size * l0 if s.name in USES_AGGREGATES else 0.0, max_aggregates=s.max_aggregates,
         gradient_correction=k.gradient_correction, consistent_ppe=k.consistent_ppe,
         near_surface_tension=k.near_surface_tension, surface_correction=k.surface_correction,
-        pressure_gradient=k.pressure_gradient, implicit_viscosity=_implicit_viscosity(f, f.nu if nu is None else nu))
+        pressure_gradient=k.pressure_gradient, implicit_viscosity=_implicit_viscosity(f, f.nu if nu is None else nu),
+        period=tuple(float(x) for x in period))
 
 
 def _implicit_viscosity(f, nu: float):
@@ -167,7 +168,7 @@ def simulate(cfg: Config, out_dir: str | os.PathLike | None = None) -> RunResult
         scene.pos = jittered_fluid(scene.pos, scene.ptype, cfg.run.jitter * scene.l0, cfg.run.seed)
     dim = scene.pos.shape[1]
     compile_s = _warmup(cfg, dim)
-    setup = kernel_setup(cfg, scene.l0, dim, scene.nu, gravity=scene.gravity)
+    setup = kernel_setup(cfg, scene.l0, dim, scene.nu, gravity=scene.gravity, period=scene.period)
     writer = RunWriter(out_dir, cfg, scene) if out_dir is not None else None
 
     t_run = time.perf_counter()
@@ -176,7 +177,7 @@ def simulate(cfg: Config, out_dir: str | os.PathLike | None = None) -> RunResult
     fluid = scene.ptype == FLUID
     box_lo = np.broadcast_to(np.asarray(scene.bbox_lo, dtype=np.float64), (dim,)).copy()
     box_hi = np.broadcast_to(np.asarray(scene.bbox_hi, dtype=np.float64), (dim,)).copy()
-    box = Container.of_scene(scene.pos, scene.ptype, box_lo, box_hi, setup.list_radius)
+    box = Container.of_scene(scene.pos, scene.ptype, box_lo, box_hi, setup.list_radius, scene.period)
     stages = dict.fromkeys(STAGES, 0.0)
     ppe_its, steps = 0, 0
     next_sample = 0.0

@@ -5,8 +5,10 @@ surfaces on the observations, and returns the next batch of points, or none with
 The same observations give the same batch, so a killed study replays on restart: initial design -> its records
 exist -> fit -> the same next batch -> ... until a batch has no records yet.
 
-* Initial design: ``initial_size`` scrambled Sobol' points over the ranges, seeded by the study's ``seed``
-  (the ``sobol`` design's points; default 4 d + 2).
+* Initial design: the ranges' ``initial_boundary`` points (corners, and edge midpoints; by default both for
+  d <= 2, corners for d = 3: the optimum and feasibility boundaries of stabilisation-parameter studies sit on
+  the range's edges, where no space-filling point falls), then ``initial_size`` scrambled Sobol' points seeded
+  by the study's ``seed`` (the ``sobol`` design's points; default 4 d + 2): ``initial_count`` points in all.
 * Surfaces: the analysis' Kriging fits (mps_opt.analysis.surrogate.fit_surface: Matern-5/2 + white noise, the
   study's restarts and diverged-run policy) of each thresholded objective and of the score, per resolution.
   Diverged and failed runs enter as in the analysis: under ``clip`` they take the objective's
@@ -55,10 +57,10 @@ from mps_opt.analysis.study_analysis import LOG_FLOOR
 from mps_opt.analysis.study_analysis import _targets as analysis_targets
 from mps_opt.analysis.select import choose_optimum, feasible_mask, grid_points, p_feasible
 from mps_opt.analysis.surrogate import Surface, SurfaceSpec, divergence_classifier, fit_surface
-from mps_opt.study.adaptive_settings import AdaptiveSettings
+from mps_opt.study.adaptive_settings import AdaptiveSettings, initial_count
 from mps_opt.study.axes import Axis, input_space
 from mps_opt.study.criteria import OPTIMUM_RULES, Threshold
-from mps_opt.study.designs import DESIGNS, draw_unit, sample_points
+from mps_opt.study.designs import adaptive_initial, draw_unit, sample_points
 from mps_opt.study.settings import POLICIES, ObjectiveSettings
 
 __all__ = ["Criteria", "Observation", "Step", "CANDIDATES", "UNCERTAIN_BAND", "initial_design", "candidate_points",
@@ -160,8 +162,9 @@ def _finite(v: float | None) -> float | None:
 
 
 def initial_design(axes: Sequence[Axis], settings: AdaptiveSettings, seed: int) -> tuple[Point, ...]:
-    """The ``initial_size`` scrambled Sobol' points of the design (DESIGNS["adaptive"].build)."""
-    return DESIGNS["adaptive"].build(axes, settings.initial_size, seed, None)
+    """The design's ``initial_count`` first points: the ranges' boundary points, then the Sobol' ones
+    (mps_opt.study.designs.adaptive_initial, as the study's ``points``)."""
+    return adaptive_initial(axes, settings.initial_size, seed, settings.initial_boundary)
 
 
 def candidate_points(axes: Sequence[Axis], seed: int) -> tuple[Point, ...]:
@@ -518,9 +521,9 @@ def next_points(axes: Sequence[Axis], settings: AdaptiveSettings, criteria: Crit
 def _next_points(axes: Sequence[Axis], settings: AdaptiveSettings, criteria: Criteria,
                  observed: Sequence[Observation], memo: MutableMapping[str, Any] | None) -> Step:
     table = _table(observed, criteria.resolutions)
-    n = len(table.points)
-    if n < settings.initial_size:
-        raise ValueError(f"{n} design points observed; the initial design has {settings.initial_size}")
+    n, initial = len(table.points), initial_count(settings, len(axes))
+    if n < initial:
+        raise ValueError(f"{n} design points observed; the initial design has {initial}")
     memo = {} if memo is None else memo
     key = _memo_key(observed)
     memo.pop(key, None)  # the current state needs its fit
@@ -528,7 +531,7 @@ def _next_points(axes: Sequence[Axis], settings: AdaptiveSettings, criteria: Cri
     states = [state]
     for back in (1, 2):
         size = n - back * settings.batch_size
-        if size < settings.initial_size:
+        if size < initial:
             break
         states.append(_state_of(axes, criteria, _prefix(observed, size), memo)[0])
     moves = tuple(_move(states[i].optimum, states[i + 1].optimum, axes) for i in range(len(states) - 1))
@@ -545,7 +548,7 @@ def _next_points(axes: Sequence[Axis], settings: AdaptiveSettings, criteria: Cri
                          f"and the optimum moved {moves[0]:.4f}, {moves[1]:.4f} < {settings.optimum_tolerance} "
                          "over the last two batches")
     size = min(settings.batch_size, settings.max_runs - n)
-    points, terms, values = _choose_batch(axes, criteria, fit, table.points, size, n - settings.initial_size)
+    points, terms, values = _choose_batch(axes, criteria, fit, table.points, size, n - initial)
     if not points:
         return step(stop="no candidate points left")
     return step(points, terms, values)

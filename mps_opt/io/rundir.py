@@ -33,6 +33,7 @@ class RunWriter:
         self.entries: list[tuple[float, str]] = []
         self.ptype = scene.ptype
         self.constant_fields = dict(scene.snapshot_fields or {})
+        self.period = np.asarray(getattr(scene, "period", ()) or (), dtype=np.float64)
         if self._try("snapshots", (self.dir / "snapshots").mkdir, parents=True, exist_ok=True):
             self._try("config.toml", write_atomic, self.dir / "config.toml", tomli_w.dumps(_toml_ready(cfg.to_dict())))
 
@@ -51,7 +52,7 @@ class RunWriter:
         n_star = state.n_star if state.n_star is not None else state.n_prev
         fields = {"velocity": state.vel, "pressure": state.p, "type": state.ptype.astype(np.int8),
                   "number_density": n_star, "free_surface": state.dirichlet, **self.constant_fields}
-        if self._try(name, write_vtu, self.dir / name, state.pos, fields):
+        if self._try(name, write_vtu, self.dir / name, wrapped(state.pos, self.period), fields):
             self.entries.append((float(state.t), name))
 
     def maybe_snapshot(self, state) -> None:
@@ -84,3 +85,13 @@ class RunWriter:
         self._try("record.json", write_atomic, self.dir / "record.json", record)
         if self.error is not None:
             result.info["output_error"] = self.error
+
+
+def wrapped(pos: np.ndarray, period: np.ndarray) -> np.ndarray:
+    """Positions (m) with the periodic axes (period > 0, m) wrapped into [0, period): how a periodic run is drawn."""
+    if period.size == 0 or not (period > 0.0).any():
+        return pos
+    out = pos.copy()
+    for k in np.flatnonzero(period > 0.0):
+        out[:, k] = np.mod(out[:, k], period[k])
+    return out

@@ -34,8 +34,9 @@ class Container:
 
     @classmethod
     def of_scene(cls, pos: np.ndarray, ptype: np.ndarray, box_lo: np.ndarray, box_hi: np.ndarray,
-                 list_radius: float) -> "Container":
-        """From the initial walls (any non-fluid particle) and the scene box; without walls, the box itself."""
+                 list_radius: float, period=()) -> "Container":
+        """From the initial walls (any non-fluid particle) and the scene box; without walls, the box itself.
+        Unbounded along the periodic axes of `period` (m per axis, 0 = not periodic): fluid runs round them."""
         walls = ptype != FLUID
         lo, hi = np.array(box_lo, dtype=np.float64), np.array(box_hi, dtype=np.float64)
         wall_top = float(hi[-1])
@@ -46,6 +47,9 @@ class Container:
         spacing = 1.5 * list_radius
         park = np.append(hi[:-1] + spacing, lo[-1] - spacing)  # beside the container, below its floor margin
         hi[-1] = np.inf
+        for k, length in enumerate(period):
+            if length > 0.0:
+                lo[k], hi[k] = -np.inf, np.inf
         return cls(lo=lo, hi=hi, wall_top=wall_top, park=park, spacing=spacing)
 
 

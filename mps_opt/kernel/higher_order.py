@@ -38,14 +38,14 @@ from .weights import components, dist2, lattice_offsets, offset
 
 
 @nb.njit(cache=True, inline="always")
-def _rate_sum(pos, vel, ns, ni, i, re):
+def _rate_sum(pos, vel, ns, ni, i, re, period=None):
     """Σ_j re/|r_ij|³ (r_ij·u_ij) over every neighbour closer than re (1/s); equals −Dn_i/Dt."""
     re2 = re * re
     s = 0.0
     ux, uy, uz = components(vel, i)
     for q in range(ns[i], ns[i + 1]):
         j = ni[q]
-        dx, dy, dz, d2 = offset(pos, i, j)
+        dx, dy, dz, d2 = offset(pos, i, j, period)
         if d2 >= re2 or d2 == 0.0:
             continue
         vx, vy, vz = components(vel, j)
@@ -54,7 +54,7 @@ def _rate_sum(pos, vel, ns, ni, i, re):
 
 
 @nb.njit(cache=True, parallel=True)
-def density_rate(pos, vel, ptype, ns, ni, re):
+def density_rate(pos, vel, ptype, ns, ni, re, period=None):
     """Analytic number-density rate Dn_i/Dt = Σ_j w'(|r_ij|) (r_ij·u_ij)/|r_ij| = −Σ_j re/|r_ij|³ (r_ij·u_ij)
     for every particle (1/s) [KG09].
 
@@ -65,7 +65,7 @@ def density_rate(pos, vel, ptype, ns, ni, re):
     n = pos.shape[0]
     out = np.zeros(n)
     for i in nb.prange(n):
-        out[i] = -_rate_sum(pos, vel, ns, ni, i, re)
+        out[i] = -_rate_sum(pos, vel, ns, ni, i, re, period)
     return out
 
 
@@ -84,7 +84,7 @@ def lattice_sum_re_over_r(re_over_l0: float, dim: int) -> float:
 
 
 @nb.njit(cache=True, parallel=True)
-def hs_divergence(pos, vel, ptype, ns, ni, re, s_lattice):
+def hs_divergence(pos, vel, ptype, ns, ni, re, s_lattice, period=None):
     """Renormalised higher-order (HS) divergence <div u>_i = (d/S) Σ_j re/|r_ij|³ (r_ij·u_ij) = −(d/S) Dn_i/Dt
     (1/s), for fluid and wall particles; 0 for dummies (as `operators.velocity_divergence`).
 
@@ -97,12 +97,12 @@ def hs_divergence(pos, vel, ptype, ns, ni, re, s_lattice):
     for i in nb.prange(n):
         if ptype[i] == DUMMY:
             continue
-        out[i] = coef * _rate_sum(pos, vel, ns, ni, i, re)
+        out[i] = coef * _rate_sum(pos, vel, ns, ni, i, re, period)
     return out
 
 
 @nb.njit(cache=True, parallel=True)
-def local_min_pressure(pos, p, ptype, ns, ni, re):
+def local_min_pressure(pos, p, ptype, ns, ni, re, period=None):
     """p̂_i = min(p_i, p_j over non-dummy neighbours j closer than re) for every particle (Pa).
 
     The same minimum as `operators.pressure_gradient` takes (Koshizuka & Oka 1996); dummies carry no
@@ -116,7 +116,7 @@ def local_min_pressure(pos, p, ptype, ns, ni, re):
             j = ni[q]
             if ptype[j] == DUMMY:
                 continue
-            d2 = dist2(pos, i, j)
+            d2 = dist2(pos, i, j, period)
             if d2 >= re2 or d2 == 0.0:
                 continue
             m = min(m, p[j])
@@ -125,7 +125,7 @@ def local_min_pressure(pos, p, ptype, ns, ni, re):
 
 
 @nb.njit(cache=True, parallel=True)
-def symmetric_pressure_gradient(pos, p, p_floor, ptype, ns, ni, re, n0, active, corrected):
+def symmetric_pressure_gradient(pos, p, p_floor, ptype, ns, ni, re, n0, active, corrected, period=None):
     """<grad p>_i = (d/n0) Σ_j [(p_i + p_j) − (f_i + f_j)] r_ij w_ij/|r_ij|² (Pa/m) with a per-particle floor f.
 
     The bracket is symmetric in (i, j) and r_ij antisymmetric, so with d/n0 every pair exerts equal and
@@ -148,7 +148,7 @@ def symmetric_pressure_gradient(pos, p, p_floor, ptype, ns, ni, re, n0, active, 
             j = ni[q]
             if ptype[j] == DUMMY:
                 continue
-            dx, dy, dz, d2 = offset(pos, i, j)
+            dx, dy, dz, d2 = offset(pos, i, j, period)
             if d2 >= re2 or d2 == 0.0:
                 continue
             w = (re / np.sqrt(d2) - 1.0) / d2
@@ -162,7 +162,7 @@ def symmetric_pressure_gradient(pos, p, p_floor, ptype, ns, ni, re, n0, active, 
     return grad
 
 
-def cmps_pressure_gradient(pos, p, ptype, ns, ni, re, n0, active, corrected):
+def cmps_pressure_gradient(pos, p, ptype, ns, ni, re, n0, active, corrected, period=None):
     """CMPS pressure gradient [KG08] (Pa/m), same signature and return as `operators.pressure_gradient`:
 
         <grad p>_i = (d/n0) Σ_j [(p_i + p_j) − (p̂_i + p̂_j)] r_ij w_ij/|r_ij|²,
@@ -177,15 +177,15 @@ def cmps_pressure_gradient(pos, p, ptype, ns, ni, re, n0, active, corrected):
     equals that of p. The force in a uniform pressure gradient then comes only from the disorder of the
     particle distribution (Σ_j r_ij w/r² ≠ 0), unlike `operators.pressure_gradient`, which is exact there.
     Plain Python: two numba passes (p̂ first, then the gradient)."""
-    p_hat = local_min_pressure(pos, p, ptype, ns, ni, re)
-    return symmetric_pressure_gradient(pos, p, p_hat, ptype, ns, ni, re, n0, active, corrected)
+    p_hat = local_min_pressure(pos, p, ptype, ns, ni, re, period)
+    return symmetric_pressure_gradient(pos, p, p_hat, ptype, ns, ni, re, n0, active, corrected, period)
 
 
-def zero_floor_pressure_gradient(pos, p, ptype, ns, ni, re, n0, active, corrected):
+def zero_floor_pressure_gradient(pos, p, ptype, ns, ni, re, n0, active, corrected, period=None):
     """The antisymmetric pair form with the floor at the global minimum pressure 0 (Pa/m), same signature as
     `operators.pressure_gradient`: exact for linear p on the lattice, momentum conserving (kernel.pressure_gradient
     = cmps)."""
-    return symmetric_pressure_gradient(pos, p, np.zeros_like(p), ptype, ns, ni, re, n0, active, corrected)
+    return symmetric_pressure_gradient(pos, p, np.zeros_like(p), ptype, ns, ni, re, n0, active, corrected, period)
 
 
 def hs_source(div_star, dt):

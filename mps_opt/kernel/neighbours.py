@@ -8,16 +8,20 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .weights import dist2
 
 
 @nb.njit(cache=True)
-def _cell_coords(pos, origin, inv_cell, ncell):
+def _cell_coords(pos, origin, inv_cell, ncell, period):
+    """Integer cell of every particle (N, 3); along a periodic axis (period[k] > 0) of the position taken modulo
+    the period, so unwrapped positions bin like their images in [0, period)."""
     n, dim = pos.shape
     cc = np.zeros((n, 3), dtype=np.int64)
     for i in range(n):
         for k in range(dim):
-            c = int(np.floor((pos[i, k] - origin[k]) * inv_cell))
+            x = pos[i, k] - origin[k]
+            if period[k] > 0.0:
+                x -= period[k] * np.floor(x / period[k])
+            c = int(np.floor(x * inv_cell[k]))
             if c < 0:
                 c = 0
             elif c >= ncell[k]:
@@ -62,26 +66,51 @@ def _cell_range(c, ncell_k):
     return max(c - 1, 0), min(c + 1, ncell_k - 1)
 
 
+@nb.njit(cache=True, inline="always")
+def _neighbour_cell(c, off, ncell_k, periodic):
+    """Cell c + off along one axis: wrapped when the axis is periodic, -1 outside a non-periodic one."""
+    c += off
+    if periodic:
+        return c % ncell_k
+    if c < 0 or c >= ncell_k:
+        return -1
+    return c
+
+
+@nb.njit(cache=True, inline="always")
+def _image(d, length):
+    """Minimum image of a coordinate difference d for a period `length` (m; none when length <= 0)."""
+    if length > 0.0:
+        d -= length * np.floor(d / length + 0.5)
+    return d
+
+
 @nb.njit(cache=True, parallel=True)
-def _count_pairs(spos, cc, ncell, start, order, radius2, short2, counts, short_counts):
-    """Neighbours of every particle closer than sqrt(radius2) and sqrt(short2) (parallel over particles)."""
+def _count_pairs(spos, cc, ncell, start, order, radius2, short2, counts, short_counts, period):
+    """Neighbours of every particle closer than sqrt(radius2) and sqrt(short2) (parallel over particles);
+    minimum image along the periodic y and z axes of `period` (m, 0 = not periodic)."""
     n = spos.shape[0]
+    py, pz = period[1], period[2]
     for q0 in nb.prange(n):
         i = order[q0]
         x, y, z = spos[q0, 0], spos[q0, 1], spos[q0, 2]
         c = 0
         cs = 0
-        z0, z1 = _cell_range(cc[i, 2], ncell[2])
-        y0, y1 = _cell_range(cc[i, 1], ncell[1])
         x0, x1 = _cell_range(cc[i, 0], ncell[0])
-        for cz in range(z0, z1 + 1):
-            for cy in range(y0, y1 + 1):
+        for oz in range(-1, 2):
+            cz = _neighbour_cell(cc[i, 2], oz, ncell[2], pz > 0.0)
+            if cz < 0:
+                continue
+            for oy in range(-1, 2):
+                cy = _neighbour_cell(cc[i, 1], oy, ncell[1], py > 0.0)
+                if cy < 0:
+                    continue
                 base = (cz * ncell[1] + cy) * ncell[0]
                 # cells x0..x1 of one (y, z) row are consecutive: one contiguous run of candidates
                 for q in range(start[base + x0], start[base + x1 + 1]):
                     dx = spos[q, 0] - x
-                    dy = spos[q, 1] - y
-                    dz = spos[q, 2] - z
+                    dy = _image(spos[q, 1] - y, py)
+                    dz = _image(spos[q, 2] - z, pz)
                     d2 = dx * dx + dy * dy + dz * dz
                     if d2 < radius2 and q != q0:
                         c += 1
@@ -92,26 +121,32 @@ def _count_pairs(spos, cc, ncell, start, order, radius2, short2, counts, short_c
 
 
 @nb.njit(cache=True)
-def _fill_pairs(pos, spos, cc, ncell, start, order, radius2, short2, nbr_start, nbr_idx, short_start, short_idx):
+def _fill_pairs(pos, spos, cc, ncell, start, order, radius2, short2, nbr_start, nbr_idx, short_start, short_idx,
+                period):
     """Write the pairs in ascending column order without sorting: the outer loop runs over j in index order and
     appends j to the row of each neighbour i, so every row receives its columns ascending (serial by design)."""
     n, dim = pos.shape
+    py, pz = period[1], period[2]
     fill = nbr_start[:-1].copy()
     sfill = short_start[:-1].copy()
     for j in range(n):
         x = pos[j, 0]
         y = pos[j, 1]
         z = pos[j, 2] if dim == 3 else 0.0
-        z0, z1 = _cell_range(cc[j, 2], ncell[2])
-        y0, y1 = _cell_range(cc[j, 1], ncell[1])
         x0, x1 = _cell_range(cc[j, 0], ncell[0])
-        for cz in range(z0, z1 + 1):
-            for cy in range(y0, y1 + 1):
+        for oz in range(-1, 2):
+            cz = _neighbour_cell(cc[j, 2], oz, ncell[2], pz > 0.0)
+            if cz < 0:
+                continue
+            for oy in range(-1, 2):
+                cy = _neighbour_cell(cc[j, 1], oy, ncell[1], py > 0.0)
+                if cy < 0:
+                    continue
                 base = (cz * ncell[1] + cy) * ncell[0]
                 for q in range(start[base + x0], start[base + x1 + 1]):
                     dx = spos[q, 0] - x
-                    dy = spos[q, 1] - y
-                    dz = spos[q, 2] - z
+                    dy = _image(spos[q, 1] - y, py)
+                    dz = _image(spos[q, 2] - z, pz)
                     d2 = dx * dx + dy * dy + dz * dz
                     if d2 < radius2:
                         i = order[q]
@@ -124,31 +159,46 @@ def _fill_pairs(pos, spos, cc, ncell, start, order, radius2, short2, nbr_start, 
                             sfill[i] += 1
 
 
-def build_lists(pos: np.ndarray, radius: float, short_radius: float):
+def build_lists(pos: np.ndarray, radius: float, short_radius: float, period=None):
     """Two CSR Verlet lists at once: (start, idx) of all pairs closer than `radius` and of those closer than
     `short_radius` (m), excluding i itself, every row's columns ascending (sums then run in a thread-independent
     order and the PPE's CSR rows are sorted).
 
     Cell-linked list with cells of edge `radius`, candidates read from a cell-ordered copy of the positions, so
     the 3 cells of a row of cells are one contiguous run. Before (2026-12-16): per-particle rows filled in
-    parallel, then sorted, then the short list filtered out of the long one."""
+    parallel, then sorted, then the short list filtered out of the long one.
+
+    period: (dim,) m per axis, 0 = not periodic (None = no axis): pairs by the minimum image along the y and z
+    axes whose period is > 0, for unwrapped positions (kernel.weights.offset gives the operators the same image).
+    A periodic axis needs period >= 3 radius (three distinct cells, one image per pair); x cannot be periodic
+    (its cells are the contiguous runs)."""
     n, dim = pos.shape
     if n == 0:
         empty = (np.zeros(1, np.int64), np.zeros(0, np.int64))
         return empty + empty
+    per = np.zeros(3)
+    if period is not None:
+        per[:dim] = np.asarray(period, dtype=np.float64)
+        check_period(per[:dim], radius)
     lo = pos.min(axis=0) - 1e-9
     hi = pos.max(axis=0) + 1e-9
     ncell = np.ones(3, dtype=np.int64)
     ncell[:dim] = np.maximum(1, np.ceil((hi - lo) / radius).astype(np.int64))
     origin = np.zeros(3)
     origin[:dim] = lo
-    cc = _cell_coords(pos, origin, 1.0 / radius, ncell)
+    inv_cell = np.full(3, 1.0 / radius)
+    for k in range(dim):
+        if per[k] > 0.0:
+            ncell[k] = int(np.floor(per[k] / radius))
+            origin[k] = 0.0
+            inv_cell[k] = ncell[k] / per[k]
+    cc = _cell_coords(pos, origin, inv_cell, ncell, per)
     start, order = _bin_particles(cc, ncell)
     spos = _cell_sorted(pos, order)
     short2 = min(short_radius, radius) ** 2
     counts = np.zeros(n, dtype=np.int64)
     short_counts = np.zeros(n, dtype=np.int64)
-    _count_pairs(spos, cc, ncell, start, order, radius * radius, short2, counts, short_counts)
+    _count_pairs(spos, cc, ncell, start, order, radius * radius, short2, counts, short_counts, per)
     nbr_start = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(counts, out=nbr_start[1:])
     short_start = np.zeros(n + 1, dtype=np.int64)
@@ -156,13 +206,25 @@ def build_lists(pos: np.ndarray, radius: float, short_radius: float):
     nbr_idx = np.empty(nbr_start[-1], dtype=np.int64)
     short_idx = np.empty(short_start[-1], dtype=np.int64)
     _fill_pairs(pos, spos, cc, ncell, start, order, radius * radius, short2, nbr_start, nbr_idx, short_start,
-                short_idx)
+                short_idx, per)
     return nbr_start, nbr_idx, short_start, short_idx
 
 
-def build_neighbour_list(pos: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
-    """CSR Verlet list (start[N+1], idx) of all pairs closer than `radius` (m), excluding i itself."""
-    ns, ni, _, _ = build_lists(pos, radius, 0.0)
+def check_period(period, radius: float) -> None:
+    """ValueError unless every periodic axis (period > 0, m) is y or z and at least 3 list radii (m) long."""
+    period = np.asarray(period, dtype=np.float64)
+    if period[0] > 0.0:
+        raise ValueError("period along x: only the y and z axes can be periodic (kernel.neighbours)")
+    short = [(k, float(L)) for k, L in enumerate(period) if 0.0 < L < 3.0 * radius]
+    if short:
+        k, L = short[0]
+        raise ValueError(f"period along axis {k} = {L:.4g} m: at least 3 neighbour-list radii = {3 * radius:.4g} m")
+
+
+def build_neighbour_list(pos: np.ndarray, radius: float, period=None) -> tuple[np.ndarray, np.ndarray]:
+    """CSR Verlet list (start[N+1], idx) of all pairs closer than `radius` (m), excluding i itself; period as
+    build_lists."""
+    ns, ni, _, _ = build_lists(pos, radius, 0.0, period)
     return ns, ni
 
 

@@ -13,7 +13,7 @@ from .weights import components, dist2, offset, weight
 
 
 @nb.njit(cache=True, parallel=True)
-def number_density(pos, ns, ni, re):
+def number_density(pos, ns, ni, re, period=None):
     """n_i = sum_j w(|r_ij|) over every particle type (fluid, wall, dummy); dimensionless."""
     n, dim = pos.shape
     out = np.zeros(n)
@@ -21,14 +21,14 @@ def number_density(pos, ns, ni, re):
         s = 0.0
         for q in range(ns[i], ns[i + 1]):
             j = ni[q]
-            d2 = dist2(pos, i, j)
+            d2 = dist2(pos, i, j, period)
             s += weight(np.sqrt(d2), re)
         out[i] = s
     return out
 
 
 @nb.njit(cache=True, parallel=True)
-def viscosity_gravity(pos, vel, ptype, ns, ni, re_lap, lap_coef, nu, gravity, dt, body_accel, re_n):
+def viscosity_gravity(pos, vel, ptype, ns, ni, re_lap, lap_coef, nu, gravity, dt, body_accel, re_n, period=None):
     """Predicted velocity u* = u + dt (nu <lap u> + g + a_body) for fluid (walls keep their velocity), and in
     the same pass the number density n at these positions with radius re_n (every particle).
 
@@ -46,7 +46,7 @@ def viscosity_gravity(pos, vel, ptype, ns, ni, re_lap, lap_coef, nu, gravity, dt
         s = 0.0
         for q in range(ns[i], ns[i + 1]):
             j = ni[q]
-            dx, dy, dz, d2 = offset(pos, i, j)
+            dx, dy, dz, d2 = offset(pos, i, j, period)
             if d2 >= re2 or d2 == 0.0:
                 continue
             r = np.sqrt(d2)
@@ -79,7 +79,7 @@ def drift(pos, vel, ptype, dt):
 
 
 @nb.njit(cache=True, parallel=True)
-def collision(pos, vel, ptype, ns, ni, distance, restitution):
+def collision(pos, vel, ptype, ns, ni, distance, restitution, period=None):
     """Velocity after the collision model for pairs closer than `distance` (m) that approach.
 
     Equal-mass fluid pairs exchange (1+e)/2 of their normal approach velocity, a wall counts as
@@ -95,7 +95,7 @@ def collision(pos, vel, ptype, ns, ni, distance, restitution):
         cx = cy = cz = 0.0
         for q in range(ns[i], ns[i + 1]):
             j = ni[q]
-            dx, dy, dz, d2 = offset(pos, i, j)
+            dx, dy, dz, d2 = offset(pos, i, j, period)
             if d2 >= d2max or d2 == 0.0:
                 continue
             r = np.sqrt(d2)
@@ -116,7 +116,7 @@ def collision(pos, vel, ptype, ns, ni, distance, restitution):
 
 
 @nb.njit(cache=True, parallel=True)
-def density_and_surface(pos, ptype, ns, ni, re, n0, threshold, asymmetry):
+def density_and_surface(pos, ptype, ns, ni, re, n0, threshold, asymmetry, period=None):
     """Number density n* (every particle) and the Dirichlet (free-surface) flags of fluid and wall particles.
 
     Candidate when n* < threshold * n0 (Koshizuka & Oka 1996); the candidate is kept only if its
@@ -132,7 +132,7 @@ def density_and_surface(pos, ptype, ns, ni, re, n0, threshold, asymmetry):
         vx = vy = vz = 0.0
         for q in range(ns[i], ns[i + 1]):
             j = ni[q]
-            dx, dy, dz, d2 = offset(pos, i, j)
+            dx, dy, dz, d2 = offset(pos, i, j, period)
             if d2 >= re2 or d2 == 0.0:
                 continue
             r = np.sqrt(d2)
@@ -200,7 +200,7 @@ def store_gradient(grad, i, ax, ay, az, m, corrected, dim, n0):
 
 
 @nb.njit(cache=True, parallel=True)
-def pressure_gradient(pos, p, ptype, ns, ni, re, n0, active, corrected):
+def pressure_gradient(pos, p, ptype, ns, ni, re, n0, active, corrected, period=None):
     """<grad p>_i = (d/n0) sum_j (p_j - p^_i) r_ij w_ij / |r_ij|^2 with p^_i the local minimum (Pa/m).
 
     Only fluid and wall particles enter (dummies carry no pressure); computed for fluid particles with
@@ -224,7 +224,7 @@ def pressure_gradient(pos, p, ptype, ns, ni, re, n0, active, corrected):
             j = ni[q]
             if ptype[j] == DUMMY:
                 continue
-            dx, dy, dz, d2 = offset(pos, i, j)
+            dx, dy, dz, d2 = offset(pos, i, j, period)
             if d2 >= re2 or d2 == 0.0:
                 continue
             pj = p[j]
@@ -244,7 +244,7 @@ def pressure_gradient(pos, p, ptype, ns, ni, re, n0, active, corrected):
 
 
 @nb.njit(cache=True, parallel=True)
-def velocity_divergence(pos, vel, ptype, ns, ni, re, n0):
+def velocity_divergence(pos, vel, ptype, ns, ni, re, n0, period=None):
     """<div u>_i = (d/n0) sum_j (u_j - u_i).r_ij w_ij / |r_ij|^2 for fluid and wall particles (1/s)."""
     n, dim = pos.shape
     out = np.zeros(n)
@@ -254,20 +254,20 @@ def velocity_divergence(pos, vel, ptype, ns, ni, re, n0):
         s = 0.0
         for q in range(ns[i], ns[i + 1]):
             j = ni[q]
-            d2 = dist2(pos, i, j)
+            dx, dy, dz, d2 = offset(pos, i, j, period)
             r = np.sqrt(d2)
             w = weight(r, re)
             if w > 0.0:
-                dot = 0.0
-                for k in range(dim):
-                    dot += (vel[j, k] - vel[i, k]) * (pos[j, k] - pos[i, k])
+                dot = (vel[j, 0] - vel[i, 0]) * dx + (vel[j, 1] - vel[i, 1]) * dy
+                if dim == 3:
+                    dot += (vel[j, 2] - vel[i, 2]) * dz
                 s += dot * w / d2
         out[i] = dim / n0 * s
     return out
 
 
 @nb.njit(cache=True, parallel=True)
-def laplacian_scalar(pos, f, ns, ni, re, lap_coef):
+def laplacian_scalar(pos, f, ns, ni, re, lap_coef, period=None):
     """<lap f>_i = (2d/(lambda n0)) sum_j (f_j - f_i) w_ij over all neighbours (test/diagnostic use)."""
     n, dim = pos.shape
     out = np.zeros(n)
@@ -275,32 +275,35 @@ def laplacian_scalar(pos, f, ns, ni, re, lap_coef):
         s = 0.0
         for q in range(ns[i], ns[i + 1]):
             j = ni[q]
-            d2 = dist2(pos, i, j)
+            d2 = dist2(pos, i, j, period)
             s += (f[j] - f[i]) * weight(np.sqrt(d2), re)
         out[i] = lap_coef * s
     return out
 
 
 @nb.njit(cache=True, parallel=True)
-def gradient_scalar(pos, f, ns, ni, re, n0):
+def gradient_scalar(pos, f, ns, ni, re, n0, period=None):
     """<grad f>_i = (d/n0) sum_j (f_j - f_i) r_ij w_ij / |r_ij|^2 over all neighbours (test use)."""
     n, dim = pos.shape
     out = np.zeros((n, dim))
     for i in nb.prange(n):
         for q in range(ns[i], ns[i + 1]):
             j = ni[q]
-            d2 = dist2(pos, i, j)
+            dx, dy, dz, d2 = offset(pos, i, j, period)
             w = weight(np.sqrt(d2), re)
             if w > 0.0:
-                for k in range(dim):
-                    out[i, k] += (f[j] - f[i]) * w / d2 * (pos[j, k] - pos[i, k])
+                c = (f[j] - f[i]) * w / d2
+                out[i, 0] += c * dx
+                out[i, 1] += c * dy
+                if dim == 3:
+                    out[i, 2] += c * dz
         for k in range(dim):
             out[i, k] *= dim / n0
     return out
 
 
 @nb.njit(cache=True, parallel=True)
-def near_surface(pos, ptype, dirichlet, ns, ni, re):
+def near_surface(pos, ptype, dirichlet, ns, ni, re, period=None):
     """True for non-Dirichlet fluid/wall particles with a Dirichlet fluid neighbour closer than re."""
     n, dim = pos.shape
     out = np.zeros(n, dtype=np.bool_)
@@ -311,7 +314,7 @@ def near_surface(pos, ptype, dirichlet, ns, ni, re):
             j = ni[q]
             if not dirichlet[j] or ptype[j] != FLUID:
                 continue
-            d2 = dist2(pos, i, j)
+            d2 = dist2(pos, i, j, period)
             if d2 < re * re:
                 out[i] = True
                 break
@@ -319,7 +322,7 @@ def near_surface(pos, ptype, dirichlet, ns, ni, re):
 
 
 @nb.njit(cache=True, parallel=True)
-def extrapolate_to_surface(pos, ptype, dirichlet, field, ns, ni, re):
+def extrapolate_to_surface(pos, ptype, dirichlet, field, ns, ni, re, period=None):
     """Copy of `field` (N, dim) where each Dirichlet fluid particle takes the w-weighted mean of its
     non-Dirichlet fluid neighbours' values (kept as is when it has none, e.g. a droplet)."""
     n, dim = pos.shape
@@ -333,7 +336,7 @@ def extrapolate_to_surface(pos, ptype, dirichlet, field, ns, ni, re):
             j = ni[q]
             if ptype[j] != FLUID or dirichlet[j]:
                 continue
-            d2 = dist2(pos, i, j)
+            d2 = dist2(pos, i, j, period)
             w = weight(np.sqrt(d2), re)
             if w > 0.0:
                 sw += w

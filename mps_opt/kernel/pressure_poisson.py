@@ -59,7 +59,7 @@ def unknown_ids(ptype, dirichlet):
 
 
 @nb.njit(cache=True, parallel=True)
-def _row_counts(pos, ptype, uid, unknowns, ns, ni, re):
+def _row_counts(pos, ptype, uid, unknowns, ns, ni, re, period=None):
     m = unknowns.shape[0]
     counts = np.zeros(m, dtype=np.int64)
     re2 = re * re
@@ -70,7 +70,7 @@ def _row_counts(pos, ptype, uid, unknowns, ns, ni, re):
             j = ni[q]
             if uid[j] < 0:
                 continue
-            d2 = dist2(pos, i, j)
+            d2 = dist2(pos, i, j, period)
             if 0.0 < d2 < re2:
                 c += 1
         counts[r] = c
@@ -78,7 +78,7 @@ def _row_counts(pos, ptype, uid, unknowns, ns, ni, re):
 
 
 @nb.njit(cache=True, parallel=True)
-def _fill(pos, ptype, uid, unknowns, ns, ni, re, coef, diag_extra, indptr, indices, data, diag, anchor):
+def _fill(pos, ptype, uid, unknowns, ns, ni, re, coef, diag_extra, indptr, indices, data, diag, anchor, period=None):
     m = unknowns.shape[0]
     re2 = re * re
     for r in nb.prange(m):
@@ -91,7 +91,7 @@ def _fill(pos, ptype, uid, unknowns, ns, ni, re, coef, diag_extra, indptr, indic
             j = ni[q]
             if ptype[j] == DUMMY:
                 continue
-            d2 = dist2(pos, i, j)
+            d2 = dist2(pos, i, j, period)
             if d2 >= re2 or d2 == 0.0:
                 continue
             w = re / np.sqrt(d2) - 1.0
@@ -195,16 +195,16 @@ def spatial_aggregates(pos, unknowns, size, max_count=0):
 
 
 def assemble_pressure_poisson(pos, ptype, dirichlet, ns, ni, re_lap, coef, diag_extra, boost,
-                              aggregate_size: float = 0.0, max_aggregates: int = 0) -> PoissonSystem:
+                              aggregate_size: float = 0.0, max_aggregates: int = 0, period=None) -> PoissonSystem:
     """Build A (SPD) of the PPE; diag_extra is a scalar or per-particle array added to the diagonal;
     aggregate_size > 0 (m) also groups the unknowns into spatial aggregates for the two-level solver, at most
-    max_aggregates of them when that is > 0."""
+    max_aggregates of them when that is > 0; period: the minimum image of kernel.weights.offset (None = none)."""
     uid, unknowns = unknown_ids(ptype, dirichlet)
     m = unknowns.shape[0]
     extra = np.broadcast_to(np.asarray(diag_extra, dtype=np.float64), (ptype.shape[0],))[unknowns].copy()
     # two passes (count, then fill): measured faster than one pass into padded rows plus a compaction
     # (1.2 against 1.6 ms per step at d/h 0.015; probably page faults on its large buffers, allocated every step)
-    counts = _row_counts(pos, ptype, uid, unknowns, ns, ni, re_lap)
+    counts = _row_counts(pos, ptype, uid, unknowns, ns, ni, re_lap, period)
     indptr = np.zeros(m + 1, dtype=np.int64)
     np.cumsum(counts, out=indptr[1:])
     nnz = int(indptr[-1])
@@ -212,7 +212,7 @@ def assemble_pressure_poisson(pos, ptype, dirichlet, ns, ni, re_lap, coef, diag_
     data = np.empty(nnz, dtype=np.float64)
     diag = np.empty(m, dtype=np.float64)
     seed = np.zeros(m, dtype=np.bool_)
-    _fill(pos, ptype, uid, unknowns, ns, ni, re_lap, coef, extra, indptr, indices, data, diag, seed)
+    _fill(pos, ptype, uid, unknowns, ns, ni, re_lap, coef, extra, indptr, indices, data, diag, seed, period)
     anchored = _anchored_clusters(indptr, indices, seed | (extra > 0.0))
     if not anchored.all():
         _boost_unanchored(indptr, indices, data, diag, anchored, boost)

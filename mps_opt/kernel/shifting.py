@@ -14,7 +14,7 @@ from .weights import offset
 
 
 @nb.njit(cache=True, parallel=True)
-def shift_displacement(pos, ptype, dirichlet, ns, ni, re, n0, coefficient, l0, max_fraction):
+def shift_displacement(pos, ptype, dirichlet, ns, ni, re, n0, coefficient, l0, max_fraction, period=None):
     """Shift vector (m) per fluid particle, capped at max_fraction * l0; zero for surface particles."""
     n, dim = pos.shape
     out = np.zeros((n, dim))
@@ -27,7 +27,7 @@ def shift_displacement(pos, ptype, dirichlet, ns, ni, re, n0, coefficient, l0, m
         near_surface = False
         for q in range(ns[i], ns[i + 1]):
             j = ni[q]
-            dx, dy, dz, d2 = offset(pos, i, j)
+            dx, dy, dz, d2 = offset(pos, i, j, period)
             if d2 >= re2 or d2 == 0.0:
                 continue
             r = np.sqrt(d2)

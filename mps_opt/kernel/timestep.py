@@ -67,6 +67,13 @@ class KernelSetup:
     """Sum of re/r over the perfect lattice at re_n (dimensionless; renormalises the HS divergence)."""
     implicit_viscosity: object = None
     """kernel.viscosity.ImplicitViscosity: backward-Euler viscous step with its rheology; None = explicit nu."""
+    period: tuple = ()
+    """Periodic box lengths (m) per axis, 0 = not periodic; () = none (kernel.neighbours.build_lists: y, z only)."""
+
+    @property
+    def periodic(self):
+        """`period` as the operators take it: a float array, or None when no axis is periodic (no cost)."""
+        return np.asarray(self.period, dtype=np.float64) if any(p > 0.0 for p in self.period) else None
 
     @property
     def lap_coef(self) -> float:
@@ -173,7 +180,7 @@ def _ensure_list(setup, pos, lists, ref, walls=None, t_ref=0.0, t=0.0):
         moved = ref if walls is None else walls.carry(ref, t_ref, t)
         if max_displacement(pos, moved) < 0.5 * setup.skin:
             return lists, ref, 0
-    ns, ni, ss, si = build_lists(pos, setup.list_radius, setup.short_radius)
+    ns, ni, ss, si = build_lists(pos, setup.list_radius, setup.short_radius, setup.periodic)
     return (ns, ni, ss, si), pos.copy(), 1
 
 
@@ -181,7 +188,7 @@ def initial_state(pos, vel, ptype, setup: KernelSetup, p0=None) -> State:
     """State at t = 0 with the history densities set to the initial number-density field."""
     pos = np.ascontiguousarray(pos, dtype=np.float64)
     (ns, ni, ss, si), _, _ = _ensure_list(setup, pos, None, None)
-    n = ops.number_density(pos, ss, si, setup.re_n)
+    n = ops.number_density(pos, ss, si, setup.re_n, setup.periodic)
     p = np.zeros(pos.shape[0]) if p0 is None else np.asarray(p0, dtype=np.float64).copy()
     return State(pos=pos, vel=np.ascontiguousarray(vel, dtype=np.float64), p=p, ptype=ptype, n_prev=n,
                  nbr_start=ns, nbr_idx=ni, nbr_ref=pos.copy(), short_start=ss, short_idx=si,
@@ -195,9 +202,10 @@ def _pressure_acceleration(state: State, setup: KernelSetup, lists) -> np.ndarra
     dirichlet = state.dirichlet if state.dirichlet is not None else np.zeros_like(fluid)
     corrected = _GRADIENT_CORRECTION[setup.gradient_correction](dirichlet, fluid)
     grad = PRESSURE_GRADIENTS[setup.pressure_gradient](state.pos, state.p, state.ptype, lists[2], lists[3],
-                                                        setup.re_grad, setup.n0_grad, fluid, corrected)
+                                                        setup.re_grad, setup.n0_grad, fluid, corrected, setup.periodic)
     if setup.surface_correction == "extrapolate":
-        grad = ops.extrapolate_to_surface(state.pos, state.ptype, dirichlet, grad, lists[2], lists[3], setup.re_n)
+        grad = ops.extrapolate_to_surface(state.pos, state.ptype, dirichlet, grad, lists[2], lists[3], setup.re_n,
+                                          setup.periodic)
     return -grad / setup.rho
 
 
@@ -223,7 +231,7 @@ def advance(state: State, setup: KernelSetup, dt: float, body_accel: np.ndarray 
     implicit = setup.implicit_viscosity
     vel_star, n_k = ops.viscosity_gravity(state.pos, state.vel, state.ptype, lists[0], lists[1], setup.re_lap,
                                           setup.lap_coef, 0.0 if implicit is not None else setup.nu,
-                                          setup.gravity, dt, body_accel, setup.re_n)
+                                          setup.gravity, dt, body_accel, setup.re_n, setup.periodic)
     visc = None
     wall_end = walls.at(state.t + dt) if walls is not None else None  # (positions, velocities) at t + dt
     if implicit is not None:  # u* of (I - dt L_nu) u* = u + dt (g + a_body), walls as Dirichlet data at t + dt
@@ -232,7 +240,8 @@ def advance(state: State, setup: KernelSetup, dt: float, body_accel: np.ndarray 
             vel_star[walls.index] = wall_end[1]
         vel_star, visc = implicit_viscous_step(state.pos, state.vel, vel_star, state.ptype, lists[0], lists[1],
                                                setup.re_lap, setup.lap_coef, setup.re_grad, setup.n0_grad, dt,
-                                               implicit, pressure_accel=_pressure_acceleration(state, setup, lists))
+                                               implicit, period=setup.periodic,
+                                               pressure_accel=_pressure_acceleration(state, setup, lists))
         clock.lap("viscous")
     n_km1 = state.n_prev if state.step > 0 else n_k
     pos_star = state.pos.copy()
@@ -246,37 +255,39 @@ def advance(state: State, setup: KernelSetup, dt: float, body_accel: np.ndarray 
     rebuilt += r
     ns, ni, ss, si = lists
     if setup.collision_distance > 0.0:
-        v_col = ops.collision(pos_star, vel_star, state.ptype, ss, si, setup.collision_distance, setup.restitution)
+        v_col = ops.collision(pos_star, vel_star, state.ptype, ss, si, setup.collision_distance, setup.restitution,
+                              setup.periodic)
         ops.drift(pos_star, v_col - vel_star, state.ptype, dt)  # the position change the collision implies
         vel_star = v_col
     clock.lap("collision")
 
     n_star, dirichlet = ops.density_and_surface(pos_star, state.ptype, ss, si, setup.re_n, setup.n0_n,
-                                                setup.surface_threshold, setup.surface_asymmetry)
+                                                setup.surface_threshold, setup.surface_asymmetry, setup.periodic)
     clock.lap("density_surface")
 
     src = setup.source
     div = None
     if src.needs_divergence:
-        div = ops.velocity_divergence(pos_star, vel_star, state.ptype, ss, si, setup.re_grad, setup.n0_grad)
+        div = ops.velocity_divergence(pos_star, vel_star, state.ptype, ss, si, setup.re_grad, setup.n0_grad,
+                                      setup.periodic)
     hs = {}
     if src.needs_hs:
         if "star" in src.needs_hs:
             hs["div_hs_star"] = ho.hs_divergence(pos_star, vel_star, state.ptype, ss, si, setup.re_n,
-                                              setup.hs_lattice_sum)
+                                              setup.hs_lattice_sum, setup.periodic)
         if "k" in src.needs_hs:
             hs["div_hs_k"] = ho.hs_divergence(state.pos, state.vel, state.ptype, lists_k[2], lists_k[3], setup.re_n,
-                                           setup.hs_lattice_sum)
+                                           setup.hs_lattice_sum, setup.periodic)
     b_all = src.rhs(SourceInputs(n_star=n_star, n_k=n_k, n_km1=n_km1, n0=setup.n0_n, dt=dt, div_u_star=div, **hs))
     if not setup.near_surface_tension:
         # next to the free surface n* < n0 is the kernel's truncation, not expansion: a fluid that cannot
         # hold tension (p is clipped at 0 anyway) gets no negative source there
-        near = ops.near_surface(pos_star, state.ptype, dirichlet, ss, si, setup.re_n)
+        near = ops.near_surface(pos_star, state.ptype, dirichlet, ss, si, setup.re_n, setup.periodic)
         b_all = np.where(near & (b_all < 0.0), 0.0, b_all)
     coef = setup.ppe_gain * setup.lap_coef / setup.rho
     system = assemble_pressure_poisson(pos_star, state.ptype, dirichlet, ns, ni, setup.re_lap, coef,
                                        src.diagonal(dt), setup.unanchored_boost, setup.aggregate_size,
-                                       setup.max_aggregates)
+                                       setup.max_aggregates, setup.periodic)
     clock.lap("ppe_assemble")
 
     b = b_all[system.unknowns]
@@ -289,11 +300,11 @@ def advance(state: State, setup: KernelSetup, dt: float, body_accel: np.ndarray 
 
     corrected = _GRADIENT_CORRECTION[setup.gradient_correction](dirichlet, fluid)
     grad = PRESSURE_GRADIENTS[setup.pressure_gradient](pos_star, p, state.ptype, ss, si, setup.re_grad,
-                                                        setup.n0_grad, fluid, corrected)
+                                                        setup.n0_grad, fluid, corrected, setup.periodic)
     if setup.surface_correction == "extrapolate":
         # free-surface particles move with the fluid beneath them instead of being kicked by their one-sided
         # gradient (the PPE treats them as fixed Dirichlet points, so their own kick is not accounted for)
-        grad = ops.extrapolate_to_surface(pos_star, state.ptype, dirichlet, grad, ss, si, setup.re_n)
+        grad = ops.extrapolate_to_surface(pos_star, state.ptype, dirichlet, grad, ss, si, setup.re_n, setup.periodic)
     vel_new = vel_star.copy()
     pos_new = pos_star
     ops.correct_in_place(pos_new, vel_new, state.ptype, grad, -dt / setup.rho, dt)
@@ -305,7 +316,7 @@ def advance(state: State, setup: KernelSetup, dt: float, body_accel: np.ndarray 
         rebuilt += r
         ns, ni, ss, si = lists
         shift = shift_displacement(pos_new, state.ptype, dirichlet, ss, si, setup.re_n, setup.n0_n,
-                                   setup.shifting, setup.l0, setup.shifting_cap)
+                                   setup.shifting, setup.l0, setup.shifting_cap, setup.periodic)
         pos_new += shift
     clock.lap("shifting")
 

@@ -20,14 +20,27 @@ def weight(r: float, re: float) -> float:
 
 
 @nb.njit(cache=True, inline="always")
-def offset(pos, i, j):
-    """(dx, dy, dz, |r_ij|^2) of r_ij = r_j - r_i (m, m^2); dz = 0 in 2D.
+def minimum_image(d, period, k):
+    """Coordinate difference d (m) along axis k under the minimum image of `period` (m per axis, 0 = not
+    periodic); None (the default everywhere) compiles to no code at all."""
+    if period is None:
+        return d
+    length = period[k]
+    if length > 0.0:
+        d -= length * np.floor(d / length + 0.5)
+    return d
+
+
+@nb.njit(cache=True, inline="always")
+def offset(pos, i, j, period=None):
+    """(dx, dy, dz, |r_ij|^2) of r_ij = r_j - r_i (m, m^2); dz = 0 in 2D; minimum image along the periodic axes of
+    `period` (m per axis, 0 = not periodic; None = none, at no cost: measured 41.4 against 42.0 ms per 6 M pairs).
 
     Returned as scalars, not an array: a small array allocated per particle inside a hot loop costs more than
     the neighbour sum itself (measured: the corrected pressure gradient 0.226 -> 0.102 us per particle)."""
-    dx = pos[j, 0] - pos[i, 0]
-    dy = pos[j, 1] - pos[i, 1]
-    dz = pos[j, 2] - pos[i, 2] if pos.shape[1] == 3 else 0.0
+    dx = minimum_image(pos[j, 0] - pos[i, 0], period, 0)
+    dy = minimum_image(pos[j, 1] - pos[i, 1], period, 1)
+    dz = minimum_image(pos[j, 2] - pos[i, 2], period, 2) if pos.shape[1] == 3 else 0.0
     return dx, dy, dz, dx * dx + dy * dy + dz * dz
 
 
@@ -38,9 +51,9 @@ def components(v, i):
 
 
 @nb.njit(cache=True, inline="always")
-def dist2(pos, i, j) -> float:
-    """|r_j - r_i|^2 (m^2) for rows i, j of a (N, dim) position array."""
-    return offset(pos, i, j)[3]
+def dist2(pos, i, j, period=None) -> float:
+    """|r_j - r_i|^2 (m^2) for rows i, j of a (N, dim) position array (minimum image of `period`, see offset)."""
+    return offset(pos, i, j, period)[3]
 
 
 @dataclass(frozen=True)

@@ -63,6 +63,9 @@ class SceneSetup:
     """Kinematic viscosity (m^2/s) the scene imposes instead of fluid.nu (e.g. from a Reynolds number)."""
     gravity: np.ndarray | None = None
     """Gravity vector (m/s^2, dim components) the scene imposes; None = fluid.gravity along -z (the last axis)."""
+    period: tuple = ()
+    """Periodic box lengths (m) per axis, 0 = not periodic (the kernel's minimum image; y and z only): positions
+    run unwrapped and are wrapped into [0, period) only for output (io.rundir)."""
     snapshot_fields: dict | None = None
     """Constant per-particle fields written into every VTU snapshot ({name: (N,) or (N, dim) array}), e.g. where
     each fluid particle started; the run keeps the particles' order (a lost particle keeps its index)."""

@@ -27,7 +27,7 @@ import numpy as np
 from mps_opt.space import InputSpace
 from mps_opt.study.adaptive_settings import AdaptiveSettings, parse_adaptive
 from mps_opt.study.axes import ALIASES, Axis, input_space, parse_axes
-from mps_opt.study.designs import DESIGNS, MAX_DESIGN_SIZE, maximin_subset
+from mps_opt.study.designs import DESIGNS, MAX_DESIGN_SIZE, adaptive_initial, maximin_subset
 from mps_opt.study.settings import (
     DEFAULT_OBJECTIVES, DEFAULT_PARETO, POLICIES, SENSES, ExecutorSettings, ObjectiveSettings, ReportSettings,
     SelectSettings, SurrogateSettings, ValidateSettings, parse_executor, parse_filter, parse_report, parse_select,
@@ -208,11 +208,10 @@ def _points(study: Mapping[str, Any], design: str, axes: Sequence[Axis],
             adaptive: AdaptiveSettings | None = None) -> tuple[tuple[float, ...], ...]:
     d = DESIGNS[design]
     size = integer(study["design_size"], "study.design_size", 3, MAX_DESIGN_SIZE) if d.sized else None
-    if adaptive is not None:
-        size = adaptive.initial_size
     seed = integer(study.get("seed", 0), "study.seed", 0) if d.seeded else None
     given = [tuple(float(v) for v in p) for p in study["points"]] if d.takes == "points" else None
-    points = d.build(axes, size, seed, given)
+    points = d.build(axes, size, seed, given) if adaptive is None else \
+        adaptive_initial(axes, adaptive.initial_size, seed, adaptive.initial_boundary)
     if len(set(points)) != len(points):
         raise StudyError(f"study: design {design!r} repeats points; "
                          + ("remove the repeated study.points" if given is not None else "use fewer digits"))

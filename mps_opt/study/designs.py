@@ -5,9 +5,10 @@
 * ``sobol``  scrambled Sobol' sequence of ``design_size`` points over ``[study.ranges]`` (``seed``; a power
              of two keeps its balance properties);
 * ``points`` the explicit ``study.points`` (columns named by ``study.inputs``, default beta, gamma);
-* ``adaptive`` a sequential design over ``[study.ranges]`` (mps_opt.analysis.adaptive): its ``build`` is the
-             initial scrambled Sobol' design of ``[study.adaptive] initial_size`` points (``seed``); the
-             sweep then adds batches chosen on the response surfaces until its stop rule fires.
+* ``adaptive`` a sequential design over ``[study.ranges]`` (mps_opt.analysis.adaptive): its initial design
+             (``adaptive_initial``) is the ranges' ``[study.adaptive] initial_boundary`` points, then its
+             ``build``, the scrambled Sobol' design of ``initial_size`` points (``seed``); the sweep then adds
+             batches chosen on the response surfaces until its stop rule fires.
 
 Sampled designs are drawn in the unit cube, mapped over each range (log10 for log axes) and rounded to
 ``SAMPLE_DIGITS`` significant digits, so the run configs, keys and tables read the same values. A new design
@@ -27,7 +28,7 @@ import numpy as np
 from mps_opt.study.axes import Axis
 
 __all__ = ["Design", "DESIGNS", "SAMPLE_DIGITS", "MAX_DESIGN_SIZE", "maximin_subset", "sample_points",
-           "draw_unit"]
+           "draw_unit", "boundary_unit", "adaptive_initial"]
 
 Point = tuple[float, ...]
 Build = Callable[[Sequence[Axis], "int | None", "int | None", "Sequence[Point] | None"], tuple[Point, ...]]
@@ -40,7 +41,8 @@ class Design:
     """A registered design: the study table it reads (levels, ranges or points), whether it takes
     ``design_size`` and ``seed``, whether response surfaces are fitted over it, its point builder
     ``build(axes, size, seed, given_points)``, and whether it is sequential (takes ``seed`` and the
-    ``[study.adaptive]`` table instead of ``design_size``; ``build`` gives its initial points)."""
+    ``[study.adaptive]`` table instead of ``design_size``; ``build`` gives its initial space-filling points,
+    ``adaptive_initial`` the whole initial design)."""
 
     name: str
     takes: str
@@ -99,6 +101,26 @@ def draw_unit(kind: str, d: int, n: int, seed: int) -> np.ndarray:
     return _draw(_qmc(kind, d, seed), n)
 
 
+def boundary_unit(d: int, kind: str) -> np.ndarray:
+    """Boundary points (n, d) of the unit cube in a fixed order: ``"corners"`` its 2^d corners, ``"corners_edges"``
+    those, then the midpoints of its d 2^(d-1) edges (axis by axis), ``"none"`` none."""
+    rows = [] if kind == "none" else [list(c) for c in itertools.product((0.0, 1.0), repeat=d)]
+    if kind == "corners_edges":
+        for i in range(d):
+            rows += [[*rest[:i], 0.5, *rest[i:]] for rest in itertools.product((0.0, 1.0), repeat=d - 1)]
+    return np.asarray(rows, dtype=float).reshape(-1, d)
+
+
+def adaptive_initial(axes: Sequence[Axis], size: int, seed: int | None, boundary: str) -> tuple[Point, ...]:
+    """The adaptive design's initial points: the ranges' ``boundary`` points (a corner is a range's ends, a
+    midpoint the geometric mean on a log axis), then the first ``size`` of its Sobol' points not among them.
+    A fixed order, so a resumed study replays the same decisions."""
+    edge = sample_points(axes, boundary_unit(len(axes), boundary))
+    taken = set(edge)
+    sobol = DESIGNS["adaptive"].build(axes, size + len(edge), seed, None)  # its first ``size`` are sobol's
+    return edge + tuple(p for p in sobol if p not in taken)[:size]
+
+
 def _draw(engine: object, n: int) -> np.ndarray:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # Sobol' with n not a power of two: documented above
@@ -113,8 +135,8 @@ DESIGNS: Mapping[str, Design] = MappingProxyType({
                     "scrambled Sobol' points over [study.ranges]"),
     "points": Design("points", "points", False, False, _points, "the explicit study.points"),
     "adaptive": Design("adaptive", "ranges", False, True, _sampled(lambda d, s: _qmc("sobol", d, s)),
-                       "sequential design over [study.ranges]: initial Sobol' points, then batches chosen on "
-                       "the surfaces (mps_opt.analysis.adaptive)", sequential=True),
+                       "sequential design over [study.ranges]: initial boundary and Sobol' points, then batches "
+                       "chosen on the surfaces (mps_opt.analysis.adaptive)", sequential=True),
 })
 """Design name -> Design; read-only."""
 

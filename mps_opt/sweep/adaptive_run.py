@@ -17,6 +17,7 @@ from mps_opt.analysis.rows import USABLE
 from mps_opt.runs.results import gather_results
 from mps_opt.runs.store import RunStore
 from mps_opt.analysis.adaptive import Criteria, Observation, Step, next_points
+from mps_opt.study.adaptive_settings import initial_count
 from mps_opt.study.criteria import parse_thresholds
 from mps_opt.study.definition import Study, expand, resolution_label
 
@@ -42,8 +43,8 @@ class AdaptiveRun:
         resolutions = resolution_labels(s)
         return {"settings": s.adaptive.to_dict() if s.adaptive else None, "seed": s.seed, "stop": self.stop,
                 "points_run": len(s.points), "runs_used": len(s.points) * len(resolutions),
-                "resolutions": list(resolutions), "initial_points": [dict(zip(s.inputs, p)) for p in
-                                                                     s.points[:s.adaptive.initial_size]],
+                "resolutions": list(resolutions), "initial_points": [
+                    dict(zip(s.inputs, p)) for p in s.points[:initial_count(s.adaptive, len(s.axes))]],
                 "steps": [step.to_dict(s.inputs) for step in self.steps]}
 
 
