@@ -143,3 +143,31 @@ class BodyMotions:
         if len(self.motions) == 1:
             return self.motions[0].carry(points, t0, t1)
         return points
+
+
+@dataclass(frozen=True)
+class SlidingSurface:
+    """Wall particles whose surface slides along itself: they keep their positions and carry the velocity
+    `velocity` * s(t/ramp_time) (m/s), which enters the viscous term as a moving no-slip wall. Exact for a surface
+    that is invariant along the velocity (a wall along a periodic axis: the unrolled roller of scenes.seal_slab),
+    and it keeps the Verlet lists of the walls (carry is the identity)."""
+
+    index: np.ndarray
+    reference: np.ndarray
+    velocity: np.ndarray
+    ramp_time: float = 0.0
+    ramp: str = "cosine"
+
+    def __post_init__(self):
+        if self.ramp not in RAMPS:
+            raise ValueError(f"ramp = {self.ramp!r}: allowed one of {', '.join(RAMPS)}")
+
+    def at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """(positions, velocities) of the sliding particles at time t (s)."""
+        s = ramp_factor(t, self.ramp_time, self.ramp)[0]
+        vel = np.broadcast_to(np.asarray(self.velocity, dtype=float) * s, self.reference.shape).copy()
+        return self.reference.copy(), vel
+
+    def carry(self, points: np.ndarray, t0: float, t1: float) -> np.ndarray:
+        """The particles do not move: the list check measures plain displacements."""
+        return points

@@ -31,10 +31,13 @@ class SceneFileSampler:
         self.final_state = final_state
         self.last: tuple | None = None
 
-    def sample(self, t, pos, vel, p, dirichlet, fluid):
+    def sample(self, t, pos, vel, p, dirichlet, fluid, volumes=None):
+        """Measure one sample; `volumes` (m^d per particle) replaces the number-density volumes when a caller
+        has them (scenes.seal_slab: a periodic 3D slab measured per unit depth in its 2D section)."""
         from .fluid_volume import number_density_all, particle_volumes
 
-        volumes = particle_volumes(number_density_all(pos, self.re), fluid, self.n0, self.l0, self.dim)
+        if volumes is None:
+            volumes = particle_volumes(number_density_all(pos, self.re), fluid, self.n0, self.l0, self.dim)
         s = Sample(t=t, pos=pos, vel=vel, p=p, dirichlet=dirichlet, fluid=fluid, volumes=volumes, l0=self.l0,
                    up=self.up, g=self.g, rho=self.rho)
         for name, meter in self.meters:

@@ -18,15 +18,17 @@ from __future__ import annotations
 import numpy as np
 
 
-def number_density_all(pos: np.ndarray, re: float) -> np.ndarray:
+def number_density_all(pos: np.ndarray, re: float, period=None) -> np.ndarray:
     """n_i = sum_j w(r_ij) over every particle (fluid, wall, dummy), kernel radius re (m); the kernel's own
-    operator on a fresh neighbour list (numba)."""
+    operator on a fresh neighbour list (numba); period (m per axis, 0 = not periodic) as the kernel's."""
     from ..kernel.neighbours import build_neighbour_list
     from ..kernel.operators import number_density
 
     pos = np.ascontiguousarray(pos, dtype=np.float64)
-    ns, ni = build_neighbour_list(pos, re)
-    return number_density(pos, ns, ni, re)
+    if period is not None:
+        period = np.asarray(period, dtype=np.float64)
+    ns, ni = build_neighbour_list(pos, re, period)
+    return number_density(pos, ns, ni, re, period)
 
 
 def particle_volumes(n: np.ndarray, fluid: np.ndarray, n0: float, l0: float, dim: int,

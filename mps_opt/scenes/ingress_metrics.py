@@ -103,8 +103,8 @@ class IngressSampler:
     def rows(self):
         return self.inner.rows
 
-    def sample(self, t, pos, vel, p, dirichlet, fluid):
-        self.inner.sample(t, pos, vel, p, dirichlet, fluid)
+    def sample(self, t, pos, vel, p, dirichlet, fluid, **kw):
+        self.inner.sample(t, pos, vel, p, dirichlet, fluid, **kw)
 
     def finish(self, steps):
         metrics, series = self.inner.finish(steps)

@@ -15,7 +15,8 @@ centrifugal body force of that swirl (scene.swirl_force) and through the numbers
 (case()): rim speed, Reynolds and Froude numbers, and the Bingham number Bn = tau_y w / (mu_p U), which tells
 whether the swirl's shear alone would yield the mud in the gap (Bn < 1), a mechanism this section cannot show.
 
-The 3D section is not built yet (scene.dim = 3 is refused). Metrics: the file's zones (entrance and cavity_inlet
+scene.dim = 3 is the check of that section: the same section extruded into a slab periodic along the circumference,
+the roller's surfaces sliding at the rim speed (scenes.seal_slab), so the swirl and its shear are carried. Metrics: the file's zones (entrance and cavity_inlet
 flux, front penetration, cavity volume, bath and cavity levels) and the steady-state ingress metrics of
 scenes.ingress_metrics; each snapshot carries every particle's start_position and start_region (0 bath, 1 gap,
 2 cavity, -1 wall)."""
@@ -29,6 +30,7 @@ import numpy as np
 
 from ..kernel.params import ConfigError, param
 from ..kernel.particles import FLUID
+from ..kernel.weights import lattice_constants
 from . import register_scene
 from .base import SceneSetup
 from .file_schema import load_scene_file
@@ -36,6 +38,7 @@ from .ingress_metrics import IngressRule, IngressSampler
 from .ingress_zone import PenetrationZone
 from .scene_file import LATTICE_PER_PARTICLE, build_scene
 from .seal_geometry import LABYRINTHS, SealLayout, layout_from_file
+from .seal_slab import min_layers, slab_scene
 
 SECTION_FILE = "seal_gap_2d"
 YIELD_RHEOLOGIES = ("bingham", "herschel_bulkley")
@@ -45,7 +48,9 @@ YIELD_RHEOLOGIES = ("bingham", "herschel_bulkley")
 class SealGapParams:
     """One design and operating point of the seal gap; unset sizes are the file's (docs/seal.md)."""
 
-    dim: int = param(2, choices=(2, 3), doc="2: the meridional section (x axial, y up); 3: not built yet")
+    dim: int = param(2, choices=(2, 3), doc="2: the meridional section (x axial, y up); 3: the check, that section "
+                                            "extruded into a slab periodic along the circumference with the roller "
+                                            "sliding at its rim speed (scenes.seal_slab)")
     dh: float | None = param(None, lo=0.02, hi=0.25, optional=True,
                              doc="l0 / w; unset = the file's 1/8 (8 particles across the gap; above 1/8 for quick "
                                  "looks only)")
@@ -75,6 +80,8 @@ class SealGapParams:
     revolutions: float | None = param(None, lo=0.0, hi=1e4, lo_open=True, optional=True,
                                       doc="run length in roller revolutions; unset = the file's end time (1 s)")
     steady_window: float = param(0.1, lo=0.01, hi=0.5, doc="window T of the steady-state rule, share of the run")
+    slab_layers: int = param(11, lo=4, hi=64, doc="3D: the slab's length along the circumference in l0 (periodic; "
+                                                  "at least 3 neighbour-list radii, 11 at the kernel defaults)")
 
 
 def yield_stress_for(static_ratio: float, rho: float, g: float, layout: SealLayout) -> float:
@@ -130,8 +137,7 @@ class SealGapScene:
     def check(self, cfg) -> None:
         p, f = cfg.scene, cfg.fluid
         if p.dim == 3:
-            raise ConfigError("scene.dim = 3: the 3D seal_gap scene is not built yet; the screening model is the 2D "
-                              "meridional section, scene.dim = 2 (docs/seal.md)")
+            self._check_slab(cfg)
         layout = self.layout(cfg)
         l0 = self.spacing(cfg, layout)
         layout.check(l0, {"head": "scene.head", "depth": "scene.labyrinth_depth", "count": "scene.labyrinth_count"})
@@ -150,10 +156,27 @@ class SealGapScene:
                                   f"but fluid.yield_stress = {f.yield_stress!r} is given; give one of them")
         lo, hi = layout.domain(l0)
         cells = math.prod(int(math.floor((b - a) / l0 + 1e-9)) + 1 for a, b in zip(lo, hi))
+        cells *= p.slab_layers if p.dim == 3 else 1
         cap = LATTICE_PER_PARTICLE * cfg.run.max_particles
         if cells > cap:
             raise ConfigError(f"scene.dh = {p.dh!r}: {cells:.3g} lattice points, more than {LATTICE_PER_PARTICLE} x "
                               f"run.max_particles = {cap:.3g}; use a coarser spacing or raise run.max_particles")
+
+    @staticmethod
+    def _check_slab(cfg) -> None:
+        """The 3D slab's own limits (scenes.seal_slab): a plain gap, no stand-in swirl force, a long enough period."""
+        p, k = cfg.scene, cfg.kernel
+        if p.labyrinth != "none":
+            raise ConfigError(f"scene.labyrinth = {p.labyrinth!r} with scene.dim = 3: the 3D slab is built for the "
+                              "plain gap only; allowed scene.labyrinth = 'none'")
+        if p.swirl_force:
+            raise ConfigError("scene.swirl_force = true with scene.dim = 3: the slab carries the swirl itself; "
+                              "allowed false")
+        need = min_layers(max(k.re_number_density, k.re_gradient, k.re_laplacian) + k.skin)
+        if p.slab_layers < need:
+            raise ConfigError(f"scene.slab_layers = {p.slab_layers}: the periodic slab needs at least {need} l0 "
+                              "(3 neighbour-list radii) at these kernel radii and skin; allowed "
+                              f"{need} <= scene.slab_layers <= 64")
 
     def case(self, cfg) -> dict:
         """The design's sizes and non-dimensional numbers (for the record's info; docs/seal.md)."""
@@ -197,7 +220,7 @@ class SealGapScene:
     def build(self, cfg) -> SceneSetup:
         p = cfg.scene
         sf, lay, l0 = self.scene_file(cfg)
-        scene = build_scene(sf, cfg, l0)
+        scene = build_scene(sf, cfg if p.dim == 2 else _as_section(cfg), l0)
         window = p.steady_window * cfg.run.end_time
         rule = IngressRule(front="front", cavity_inlet="cavity_inlet", window=window,
                            levels=(("bath_level", -lay.bath_depth), ("cavity_level", lay.rise)))
@@ -209,7 +232,16 @@ class SealGapScene:
                                           x0=0.0, x1=lay.gap_length)
         scene.info.update(self.case(cfg))
         scene.info["bath_level_m"] = lay.level
+        if p.dim == 3:
+            re = cfg.kernel.re_number_density * l0
+            scene = slab_scene(scene, cfg, lay, l0, p.omega * p.gap_radius,
+                               (re, lattice_constants(cfg.kernel.re_number_density, 3, l0).n0))
         return scene
+
+
+def _as_section(cfg):
+    """cfg with scene.dim = 2: the slab is built from the section's particles (scenes.seal_slab)."""
+    return dataclasses.replace(cfg, scene=dataclasses.replace(cfg.scene, dim=2))
 
 
 @dataclass(frozen=True)
