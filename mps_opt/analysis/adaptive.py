@@ -522,6 +522,9 @@ def _next_points(axes: Sequence[Axis], settings: AdaptiveSettings, criteria: Cri
                  observed: Sequence[Observation], memo: MutableMapping[str, Any] | None) -> Step:
     table = _table(observed, criteria.resolutions)
     n, initial = len(table.points), initial_count(settings, len(axes))
+    if settings.max_runs < initial:
+        raise ValueError(f"study.adaptive.max_runs = {settings.max_runs}: below the initial design's {initial} "
+                         "points")
     if n < initial:
         raise ValueError(f"{n} design points observed; the initial design has {initial}")
     memo = {} if memo is None else memo
