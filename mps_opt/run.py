@@ -182,6 +182,7 @@ def simulate(cfg: Config, out_dir: str | os.PathLike | None = None) -> RunResult
     ppe_its, steps = 0, 0
     next_sample = 0.0
     status, reason, diverged_at = "ok", "", None
+    stopped_early = None
     umax = 0.0
     n_fluid = int(fluid.sum())
     lost = spilled = 0
@@ -219,6 +220,9 @@ def simulate(cfg: Config, out_dir: str | os.PathLike | None = None) -> RunResult
                 lost_series.append(lost)
                 spilled_series.append(spilled)
                 next_sample += scene.sample_interval
+                if scene.stop is not None and (why := scene.stop(state.t)) is not None:
+                    stopped_early = {"time_s": state.t, "step": state.step, "reason": why}
+                    break
             if writer:
                 writer.maybe_snapshot(state)
     except MemoryError as exc:
@@ -258,7 +262,8 @@ def simulate(cfg: Config, out_dir: str | os.PathLike | None = None) -> RunResult
     result = RunResult(status=status, reason=reason, config=cfg, metrics=metrics, timings=timings,
                        timeseries={"t": sample_t, **series}, diverged_at=diverged_at,
                        info={**scene.info, "dt_s": _time_step(cfg, scene.l0, scene.u_ref, 0.0, scene.nu),
-                             "ppe_solver": setup.solver, "ppe_tolerance": setup.tolerance},
+                             "ppe_solver": setup.solver, "ppe_tolerance": setup.tolerance,
+                             **({"stopped_early": stopped_early} if stopped_early else {})},
                        profiles=profiles)
     if writer:
         writer.finish(state, result)

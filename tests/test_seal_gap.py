@@ -72,8 +72,12 @@ def test_case_numbers():
 
 
 def test_refused_settings_name_the_field():
-    with pytest.raises(ConfigError, match="scene.dim = 3: the 3D seal_gap scene is not built yet"):
-        resolve("seal_gap", {"scene.dim": 3})
+    with pytest.raises(ConfigError, match="scene.labyrinth = 'steps' with scene.dim = 3"):
+        resolve("seal_gap", {"scene.dim": 3, "scene.labyrinth": "steps"})
+    with pytest.raises(ConfigError, match="scene.swirl_force = true with scene.dim = 3"):
+        resolve("seal_gap", {"scene.dim": 3, "scene.swirl_force": True})
+    with pytest.raises(ConfigError, match=r"scene.slab_layers = 8: .* at least 11 l0"):
+        resolve("seal_gap", {"scene.dim": 3, "scene.slab_layers": 8})
     with pytest.raises(ConfigError, match="scene.labyrinth_count"):
         resolve("seal_gap", {"scene.labyrinth": "grooves", "scene.labyrinth_count": 10})
     with pytest.raises(ConfigError, match="scene.labyrinth_depth"):
@@ -248,3 +252,70 @@ def test_bingham_mud_above_the_static_criterion_enters_the_cavity():
     assert m["ingress_volume"] >= 10 * l0**2 and m["cavity_volume_final"] > 0.0
     assert abs(m["final_volume_ratio"] - 1.0) <= 0.02
     assert math.isfinite(m["front_steady_time_s"])
+
+
+# ------------------------------------------------------------------------------------------- the 3D slab check
+
+def test_slab_is_the_section_extruded_with_the_roller_sliding():
+    """Set-up of scene.dim = 3 (scenes.seal_slab): every section particle repeated slab_layers times along the
+    periodic circumference, the section's starting pressure, gravity along -z, and exactly the roller's particles
+    (below the gap floor, cavity side of the bath wall) sliding at omega R along the circumference."""
+    from mps_opt.kernel.motion import SlidingSurface
+
+    cfg2 = resolve("seal_gap", {"scene.dh": 0.25})
+    cfg3 = resolve("seal_gap", {"scene.dh": 0.25, "scene.dim": 3})
+    s2, s3 = SEAL.build(cfg2), SEAL.build(cfg3)
+    layers = cfg3.scene.slab_layers
+    n2 = s2.pos.shape[0]
+    assert s3.pos.shape == (n2 * layers, 3)
+    assert np.allclose(s3.pos[:n2][:, [0, 2]], s2.pos) and np.allclose(s3.p0[:n2], s2.p0)
+    assert np.allclose(np.unique(np.round(s3.pos[:, 1] / s3.l0 - 0.5)), np.arange(layers))
+    assert s3.period == (0.0, layers * s3.l0, 0.0)
+    assert np.allclose(s3.gravity, [0.0, 0.0, -cfg3.fluid.gravity])
+    assert isinstance(s3.walls, SlidingSurface)
+    moving = np.zeros(s3.pos.shape[0], dtype=bool)
+    moving[s3.walls.index] = True
+    assert not moving[s3.ptype == FLUID].any()
+    assert np.all(s3.pos[moving, 2] < 0.0) and np.all(s3.pos[moving, 0] > 0.0)
+    floor = (s3.ptype != FLUID) & (s3.pos[:, 2] < 0.0) & (s3.pos[:, 0] > 0.0)
+    assert np.array_equal(moving, floor)
+    pos, vel = s3.walls.at(1.0)
+    assert np.allclose(pos, s3.pos[moving]) and np.allclose(vel, [0.0, cfg3.scene.omega * cfg3.scene.gap_radius, 0.0])
+
+
+def test_slab_at_rest_measures_what_the_section_measures():
+    """With the roller standing, the slab is the section repeated along a periodic axis: the same Newtonian
+    inflow through the gap's entrance (per metre of circumference; measured -2.2 %: the 3D number-density volume
+    of a particle differs from the 2D one near the surfaces) within 5 %, the same front within l0, and its
+    volume conserved within 2 %."""
+    over = {"scene.dh": 0.25, "scene.omega": 0.0, "run.end_time": 0.06, **NEWTONIAN}
+    r2 = run(over)
+    r3 = run({**over, "scene.dim": 3})
+    m2, m3 = r2.metrics, r3.metrics
+    assert m2["entrance_crossed_volume"] > 0.0
+    assert m3["entrance_crossed_volume"] == pytest.approx(m2["entrance_crossed_volume"], rel=0.05)
+    assert m3["front_depth_final"] == pytest.approx(m2["front_depth_final"], abs=r3.info["l0"])
+    assert abs(m3["final_volume_ratio"] - 1.0) < 0.02
+    assert math.isnan(m3["swirl_ratio"])  # no rim speed to compare with: nothing turns
+
+
+def test_a_run_ends_when_its_ingress_has_been_steady_for_two_windows():
+    """scene.stop_when_steady: a stiff mud (S = 0.4) stops in the gap at once; the run ends as soon as the rule has
+    held for 2 windows T (T = 10 % of the 0.4 s end time), status ok with the reason recorded, and measures the
+    same front as the full run (within l0); with the stop off it runs to the end."""
+    over = {"scene.dh": 0.25, "scene.static_ratio": 0.4, "run.end_time": 0.4}
+    early = run(over)
+    full = run({**over, "scene.stop_when_steady": False})
+    stop = early.info["stopped_early"]
+    T = 0.1 * 0.4
+    assert early.status == "ok" and "steady since" in stop["reason"]
+    assert 4 * T - 0.01 <= stop["time_s"] < 0.4 - 0.01
+    assert early.metrics["ingress_steady_time_s"] <= stop["time_s"] - 2 * T + 1e-9
+    assert "stopped_early" not in full.info and full.timings["simulated_s"] >= 0.4 - 1e-9
+    assert early.metrics["front_depth_final"] == pytest.approx(full.metrics["front_depth_final"], abs=early.info["l0"])
+
+
+def test_the_default_run_is_seven_revolutions():
+    cfg = resolve("seal_gap", {})
+    assert cfg.run.end_time == pytest.approx(7 * 2 * math.pi / 11.0)
+    assert resolve("seal_gap", {"scene.omega": 0.0}).run.end_time == pytest.approx(1.0)  # standing: the file's

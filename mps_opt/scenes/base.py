@@ -63,6 +63,9 @@ class SceneSetup:
     """Kinematic viscosity (m^2/s) the scene imposes instead of fluid.nu (e.g. from a Reynolds number)."""
     gravity: np.ndarray | None = None
     """Gravity vector (m/s^2, dim components) the scene imposes; None = fluid.gravity along -z (the last axis)."""
+    stop: Callable | None = None
+    """stop(t) -> reason or None, asked after every sample: a reason ends the run early, as a result (status ok,
+    info["stopped_early"]), e.g. once a seal's ingress is steady (scenes.ingress_metrics.SteadyStop)."""
     period: tuple = ()
     """Periodic box lengths (m) per axis, 0 = not periodic (the kernel's minimum image; y and z only): positions
     run unwrapped and are wrapped into [0, period) only for output (io.rundir)."""

@@ -1,8 +1,8 @@
 """Ingress metrics of a seal scene: when the ingress is steady, and how fast it goes then (docs/seal.md).
 
-The run loop has no early-stop hook (mps_opt.run.simulate steps to the end time; only a divergence ends a run
-early), so the steady-state rule is applied after the run, to the sampled series, and reported as the time the
-run became steady:
+The steady-state rule, applied to the sampled series at the end of a run (and, with SteadyStop, after every
+sample to end the run early: the series so far stands in for the whole run, so "final value" is the latest one,
+and the run ends once it has been steady for STEADY_SPAN windows), reported as the time the run became steady:
 
 * the front is steady from the earliest sample time after which its penetration stays within l0 of its final
   value (steady_since);
@@ -24,6 +24,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
+STEADY_SPAN = 2.0
+"""Windows T the ingress must have been steady for before SteadyStop ends a run."""
 
 RATE_TOLERANCE = 0.1
 """Relative band (of the final trailing rate) the ingress rate must stay in to count as steady."""
@@ -91,6 +94,36 @@ def ingress_metrics(t: np.ndarray, series: dict, rule: IngressRule, l0: float, d
         out[f"{zone}_m"] = float(level[-1])
         series[f"{zone}_m"] = level
     return out
+
+
+def _series_so_far(sampler) -> tuple[np.ndarray, dict]:
+    """(t, {"<zone>_<quantity>": series}) of an IngressSampler's inner zone rows up to now."""
+    t = np.array([r[0] for r in sampler.inner.rows], dtype=float)
+    series = {}
+    for name, rows in getattr(sampler.inner, "zone_rows", {}).items():
+        if rows:
+            series.update({f"{name}_{q}": np.array([r[q] for r in rows], dtype=float) for q in rows[0]})
+    return t, series
+
+
+@dataclass
+class SteadyStop:
+    """The scene's stop rule (SceneSetup.stop): a reason to end the run once the ingress rule (module docstring),
+    applied to the series so far, has held for `span` s; None until then."""
+
+    sampler: object
+    span: float
+
+    def __call__(self, t: float) -> str | None:
+        s = self.sampler
+        times, series = _series_so_far(s)
+        if times.size < 3 or times[-1] - times[0] < 2.0 * s.rule.window + self.span:
+            return None
+        m = ingress_metrics(times, dict(series), s.rule, s.l0, s.dim)
+        t_steady = m["ingress_steady_time_s"]
+        if math.isfinite(t_steady) and times[-1] - t_steady >= self.span - 1e-12:
+            return f"ingress steady since {t_steady:.3f} s for {times[-1] - t_steady:.3f} s (>= {self.span:.3f} s)"
+        return None
 
 
 class IngressSampler:

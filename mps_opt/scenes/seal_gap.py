@@ -30,11 +30,10 @@ import numpy as np
 
 from ..kernel.params import ConfigError, param
 from ..kernel.particles import FLUID
-from ..kernel.weights import lattice_constants
 from . import register_scene
 from .base import SceneSetup
 from .file_schema import load_scene_file
-from .ingress_metrics import IngressRule, IngressSampler
+from .ingress_metrics import STEADY_SPAN, IngressRule, IngressSampler, SteadyStop
 from .ingress_zone import PenetrationZone
 from .scene_file import LATTICE_PER_PARTICLE, build_scene
 from .seal_geometry import LABYRINTHS, SealLayout, layout_from_file
@@ -77,9 +76,13 @@ class SealGapParams:
     static_ratio: float | None = param(None, lo=0.0, hi=1e3, lo_open=True, optional=True,
                                        doc="S = rho g (head - rise) w / (2 tau_y L_path): sets fluid.yield_stress; "
                                            "unset = fluid.yield_stress")
-    revolutions: float | None = param(None, lo=0.0, hi=1e4, lo_open=True, optional=True,
-                                      doc="run length in roller revolutions; unset = the file's end time (1 s)")
+    revolutions: float = param(7.0, lo=0.0, hi=1e4, lo_open=True,
+                               doc="run length in roller revolutions (the source's 7: 4.0 s at 11 rad/s); with the "
+                                   "roller standing (omega = 0) the file's end time, 1 s")
     steady_window: float = param(0.1, lo=0.01, hi=0.5, doc="window T of the steady-state rule, share of the run")
+    stop_when_steady: bool = param(True, choices=(True, False),
+                                   doc="end the run once the ingress has been steady (scenes.ingress_metrics) for "
+                                       "2 windows T, instead of running to the end time")
     slab_layers: int = param(11, lo=4, hi=64, doc="3D: the slab's length along the circumference in l0 (periodic; "
                                                   "at least 3 neighbour-list radii, 11 at the kernel defaults)")
 
@@ -130,7 +133,7 @@ class SealGapScene:
         return out
 
     def end_time(self, cfg) -> float:
-        if cfg.scene.revolutions is not None:
+        if cfg.scene.omega > 0.0:
             return cfg.scene.revolutions * 2.0 * math.pi / cfg.scene.omega
         return float(self.file().run_defaults.get("end_time", 1.0))
 
@@ -141,8 +144,6 @@ class SealGapScene:
         layout = self.layout(cfg)
         l0 = self.spacing(cfg, layout)
         layout.check(l0, {"head": "scene.head", "depth": "scene.labyrinth_depth", "count": "scene.labyrinth_count"})
-        if p.revolutions is not None and p.omega <= 0.0:
-            raise ConfigError("scene.revolutions needs a turning roller: scene.omega > 0")
         if p.static_ratio is not None:
             if f.rheology not in YIELD_RHEOLOGIES:
                 raise ConfigError(f"scene.static_ratio needs a yield-stress mud: fluid.rheology = {f.rheology!r}; "
@@ -225,6 +226,8 @@ class SealGapScene:
         rule = IngressRule(front="front", cavity_inlet="cavity_inlet", window=window,
                            levels=(("bath_level", -lay.bath_depth), ("cavity_level", lay.rise)))
         scene.sampler = IngressSampler(scene.sampler, rule, l0, 2)
+        if p.stop_when_steady:
+            scene.stop = SteadyStop(scene.sampler, STEADY_SPAN * window)
         region = np.where(scene.ptype == FLUID, lay.region_ids(scene.pos), -1).astype(np.int8)
         scene.snapshot_fields = {"start_position": scene.pos.copy(), "start_region": region}
         if p.swirl_force and p.omega > 0.0:
@@ -233,6 +236,8 @@ class SealGapScene:
         scene.info.update(self.case(cfg))
         scene.info["bath_level_m"] = lay.level
         if p.dim == 3:
+            from ..kernel.weights import lattice_constants  # numba: not at import (configs are checked without it)
+
             re = cfg.kernel.re_number_density * l0
             scene = slab_scene(scene, cfg, lay, l0, p.omega * p.gap_radius,
                                (re, lattice_constants(cfg.kernel.re_number_density, 3, l0).n0))

@@ -117,7 +117,7 @@ def adaptive_initial(axes: Sequence[Axis], size: int, seed: int | None, boundary
     A fixed order, so a resumed study replays the same decisions."""
     edge = sample_points(axes, boundary_unit(len(axes), boundary))
     taken = set(edge)
-    sobol = DESIGNS["adaptive"].build(axes, size + len(edge), seed, None)  # its first ``size`` are sobol's
+    sobol = DESIGNS["adaptive"].build(axes, size + len(edge), seed, None)  # first ``size``: the sobol design
     return edge + tuple(p for p in sobol if p not in taken)[:size]
 
 
