@@ -8,6 +8,8 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from .weights import wrap_difference
+
 
 
 @nb.njit(cache=True)
@@ -78,11 +80,22 @@ def _neighbour_cell(c, off, ncell_k, periodic):
 
 
 @nb.njit(cache=True, inline="always")
-def _image(d, length):
-    """Minimum image of a coordinate difference d for a period `length` (m; none when length <= 0)."""
-    if length > 0.0:
-        d -= length * np.floor(d / length + 0.5)
-    return d
+def _row_base(cc, i, oy, oz, ncell, py, pz):
+    """First cell index of the row of cells (y, z offsets oy, oz from particle i's cell), -1 outside the box."""
+    cz = _neighbour_cell(cc[i, 2], oz, ncell[2], pz > 0.0)
+    cy = _neighbour_cell(cc[i, 1], oy, ncell[1], py > 0.0)
+    if cz < 0 or cy < 0:
+        return -1
+    return (cz * ncell[1] + cy) * ncell[0]
+
+
+@nb.njit(cache=True, inline="always")
+def _pair_d2(spos, q, x, y, z, py, pz):
+    """|r|^2 (m^2) from (x, y, z) to the cell-ordered candidate q, minimum image along periodic y, z."""
+    dx = spos[q, 0] - x
+    dy = wrap_difference(spos[q, 1] - y, py)
+    dz = wrap_difference(spos[q, 2] - z, pz)
+    return dx * dx + dy * dy + dz * dz
 
 
 @nb.njit(cache=True, parallel=True)
@@ -98,20 +111,13 @@ def _count_pairs(spos, cc, ncell, start, order, radius2, short2, counts, short_c
         cs = 0
         x0, x1 = _cell_range(cc[i, 0], ncell[0])
         for oz in range(-1, 2):
-            cz = _neighbour_cell(cc[i, 2], oz, ncell[2], pz > 0.0)
-            if cz < 0:
-                continue
             for oy in range(-1, 2):
-                cy = _neighbour_cell(cc[i, 1], oy, ncell[1], py > 0.0)
-                if cy < 0:
+                base = _row_base(cc, i, oy, oz, ncell, py, pz)
+                if base < 0:
                     continue
-                base = (cz * ncell[1] + cy) * ncell[0]
                 # cells x0..x1 of one (y, z) row are consecutive: one contiguous run of candidates
                 for q in range(start[base + x0], start[base + x1 + 1]):
-                    dx = spos[q, 0] - x
-                    dy = _image(spos[q, 1] - y, py)
-                    dz = _image(spos[q, 2] - z, pz)
-                    d2 = dx * dx + dy * dy + dz * dz
+                    d2 = _pair_d2(spos, q, x, y, z, py, pz)
                     if d2 < radius2 and q != q0:
                         c += 1
                         if d2 < short2:
@@ -135,19 +141,12 @@ def _fill_pairs(pos, spos, cc, ncell, start, order, radius2, short2, nbr_start, 
         z = pos[j, 2] if dim == 3 else 0.0
         x0, x1 = _cell_range(cc[j, 0], ncell[0])
         for oz in range(-1, 2):
-            cz = _neighbour_cell(cc[j, 2], oz, ncell[2], pz > 0.0)
-            if cz < 0:
-                continue
             for oy in range(-1, 2):
-                cy = _neighbour_cell(cc[j, 1], oy, ncell[1], py > 0.0)
-                if cy < 0:
+                base = _row_base(cc, j, oy, oz, ncell, py, pz)
+                if base < 0:
                     continue
-                base = (cz * ncell[1] + cy) * ncell[0]
                 for q in range(start[base + x0], start[base + x1 + 1]):
-                    dx = spos[q, 0] - x
-                    dy = _image(spos[q, 1] - y, py)
-                    dz = _image(spos[q, 2] - z, pz)
-                    d2 = dx * dx + dy * dy + dz * dz
+                    d2 = _pair_d2(spos, q, x, y, z, py, pz)
                     if d2 < radius2:
                         i = order[q]
                         if i == j:

@@ -19,23 +19,15 @@ import numpy as np
 
 from .operators import ZERO_MOMENT, add_moment, solve_moment
 from .particles import FLUID
-from .weights import components
-
-
-@nb.njit(cache=True, inline="always")
-def _wrap(d, length):
-    """Minimum image of a coordinate difference d for a period `length` (m; no change when length <= 0)."""
-    if length > 0.0:
-        d -= length * np.floor(d / length + 0.5)
-    return d
+from .weights import components, wrap_difference
 
 
 @nb.njit(cache=True, inline="always")
 def periodic_offset(pos, i, j, period):
     """(dx, dy, dz, |r_ij|²) of r_ij = r_j − r_i under the minimum image of `period` (m); dz = 0 in 2D."""
-    dx = _wrap(pos[j, 0] - pos[i, 0], period[0])
-    dy = _wrap(pos[j, 1] - pos[i, 1], period[1])
-    dz = _wrap(pos[j, 2] - pos[i, 2], period[2]) if pos.shape[1] == 3 else 0.0
+    dx = wrap_difference(pos[j, 0] - pos[i, 0], period[0])
+    dy = wrap_difference(pos[j, 1] - pos[i, 1], period[1])
+    dz = wrap_difference(pos[j, 2] - pos[i, 2], period[2]) if pos.shape[1] == 3 else 0.0
     return dx, dy, dz, dx * dx + dy * dy + dz * dz
 
 

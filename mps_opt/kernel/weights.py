@@ -20,15 +20,20 @@ def weight(r: float, re: float) -> float:
 
 
 @nb.njit(cache=True, inline="always")
+def wrap_difference(d, length):
+    """Minimum image of a coordinate difference d for a period `length` (m; no change when length <= 0)."""
+    if length > 0.0:
+        d -= length * np.floor(d / length + 0.5)
+    return d
+
+
+@nb.njit(cache=True, inline="always")
 def minimum_image(d, period, k):
     """Coordinate difference d (m) along axis k under the minimum image of `period` (m per axis, 0 = not
     periodic); None (the default everywhere) compiles to no code at all."""
     if period is None:
         return d
-    length = period[k]
-    if length > 0.0:
-        d -= length * np.floor(d / length + 0.5)
-    return d
+    return wrap_difference(d, period[k])
 
 
 @nb.njit(cache=True, inline="always")
