@@ -173,7 +173,8 @@ def simulate(cfg: Config, out_dir: str | os.PathLike | None = None) -> RunResult
 
     t_run = time.perf_counter()
     cpu_run = time.process_time()  # this process's CPU time, all its threads: what machine load does not inflate
-    state = initial_state(scene.pos, scene.vel, scene.ptype, setup, scene.p0)
+    swirl0 = np.zeros(scene.pos.shape[0]) if scene.swirl is not None else None
+    state = initial_state(scene.pos, scene.vel, scene.ptype, setup, scene.p0, swirl=swirl0)
     fluid = scene.ptype == FLUID
     box_lo = np.broadcast_to(np.asarray(scene.bbox_lo, dtype=np.float64), (dim,)).copy()
     box_hi = np.broadcast_to(np.asarray(scene.bbox_hi, dtype=np.float64), (dim,)).copy()
@@ -188,7 +189,9 @@ def simulate(cfg: Config, out_dir: str | os.PathLike | None = None) -> RunResult
     lost = spilled = 0
     step_t, step_umax = [0.0], [float(np.sqrt((scene.vel[fluid] ** 2).sum(axis=1)).max()) if n_fluid else 0.0]
     lost_series, spilled_series = [0], [0]
-    scene.sampler.sample(0.0, state.pos, state.vel, state.p, state.dirichlet, state.ptype == FLUID)
+    swirl_kw = (lambda st: {"swirl": st.swirl}) if scene.swirl is not None else (lambda st: {})
+    scene.sampler.sample(0.0, state.pos, state.vel, state.p, state.dirichlet, state.ptype == FLUID,
+                         **swirl_kw(state))
     next_sample += scene.sample_interval
     if writer:
         writer.snapshot(state)
@@ -196,7 +199,7 @@ def simulate(cfg: Config, out_dir: str | os.PathLike | None = None) -> RunResult
         while state.t < scene.end_time - 1e-12:
             dt = _time_step(cfg, scene.l0, scene.u_ref, umax, scene.nu)
             accel = scene.body_force(state.t, state.pos, state.vel, dt) if scene.body_force is not None else None
-            state, info = advance(state, setup, dt, accel, scene.walls)
+            state, info = advance(state, setup, dt, accel, scene.walls, scene.swirl)
             steps += 1
             ppe_its += info.ppe_iterations
             for k, v in info.stage_s.items():
@@ -216,7 +219,8 @@ def simulate(cfg: Config, out_dir: str | os.PathLike | None = None) -> RunResult
                 diverged_at = {"step": state.step, "time_s": state.t}
                 break
             if state.t >= next_sample - 1e-12:
-                scene.sampler.sample(state.t, state.pos, state.vel, state.p, state.dirichlet, state.ptype == FLUID)
+                scene.sampler.sample(state.t, state.pos, state.vel, state.p, state.dirichlet, state.ptype == FLUID,
+                                     **swirl_kw(state))
                 lost_series.append(lost)
                 spilled_series.append(spilled)
                 next_sample += scene.sample_interval

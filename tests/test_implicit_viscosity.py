@@ -354,3 +354,101 @@ def test_unconverged_viscous_solve_ends_the_run_as_diverged():
     r = simulate(cfg)
     assert r.status == "diverged" and "fluid.viscous_max_iterations" in r.reason
     assert r.diverged_at["step"] == 1
+
+
+# ------------------------------------------------------------------------------- swirl (2.5D section, 3rd column)
+
+def swirl_reference(rows, height, speed, rho, nu, yield_stress, m, grad_p, cells=400, sweeps=400):
+    """Exact (to the grid) steady channel of a regularised Bingham fluid with an in-plane pressure gradient grad_p
+    along x and a swirl w driven by the plate at y = H moving at `speed` out of the plane: (mu u')' = -grad_p,
+    (mu w')' = 0, u = w = 0 at y = 0, u = 0, w = speed at y = H, mu = mu_p + tau_y (1 - exp(-m g))/g with
+    g = sqrt(u'^2 + w'^2): finite differences on `cells` cells, Picard on mu. Returns (y, u) at the nodes."""
+    from scipy.linalg import solve_banded
+
+    y = np.linspace(0.0, height, cells + 1)
+    h = y[1] - y[0]
+    u, w = np.zeros_like(y), speed * y / height
+    for _ in range(sweeps):
+        g = np.hypot(np.diff(u), np.diff(w)) / h
+        mu = rho * nu + yield_stress * -np.expm1(-m * g) / np.maximum(g, 1e-300)
+        ab = np.zeros((3, cells - 1))
+        ab[0, 1:] = -mu[1:-1]
+        ab[1] = mu[:-1] + mu[1:]
+        ab[2, :-1] = -mu[1:-1]
+        u[1:-1] = solve_banded((1, 1), ab, np.full(cells - 1, grad_p * h * h))
+        rhs = np.zeros(cells - 1)
+        rhs[-1] = mu[-1] * speed
+        w[1:-1] = solve_banded((1, 1), ab, rhs)
+    return y, u
+
+
+def test_swirl_shear_rate_adds_the_out_of_plane_shear_exactly_on_a_lattice():
+    """u_x = A y in the plane and w = G x + H y out of it: D_xy = A/2, D_xz = G/2, D_yz = H/2 and nothing else, so
+    2 D:D = A^2 + G^2 + H^2; the corrected gradient is exact for linear fields, so every particle with a full
+    stencil gets it to rounding. With w = 0 it is the plain shear rate."""
+    from mps_opt.kernel.shear_rate import shear_rate, swirl_shear_rate
+
+    l0 = 0.01
+    g = (np.stack(np.meshgrid(np.arange(12), np.arange(12), indexing="ij"), -1).reshape(-1, 2) + 0.5) * l0
+    ptype = np.full(len(g), FLUID, dtype=np.int8)
+    ns, ni = build_neighbour_list(g, RE_GRAD * l0 + 1e-9)
+    a, gx, gy = 3.0, -4.0, 12.0
+    vel = np.zeros_like(g)
+    vel[:, 0] = a * g[:, 1]
+    swirl = gx * g[:, 0] + gy * g[:, 1]
+    _, _, re_grad, n0_grad = operators(l0)
+    got = swirl_shear_rate(g, vel, swirl, ptype, ns, ni, re_grad, n0_grad)
+    inner = np.all((g > 3 * l0) & (g < 9 * l0), axis=1)
+    np.testing.assert_allclose(got[inner], np.sqrt(a * a + gx * gx + gy * gy), rtol=1e-10)
+    np.testing.assert_allclose(swirl_shear_rate(g, vel, 0.0 * swirl, ptype, ns, ni, re_grad, n0_grad),
+                               shear_rate(g, vel, ptype, ns, ni, re_grad, n0_grad), rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("rows", [8, 16])
+def test_swirl_couette_flow_is_linear_and_leaves_the_plane_at_rest(rows):
+    """The swirl column diffuses as a velocity component: plate at y = H turning at U out of the plane, steady
+    w = U y / H to RMS <= 2 % U (the in-plane Couette test's bound); the in-plane velocity stays exactly zero."""
+    l0, nu, speed = 0.01, 1e-2, 0.3
+    height = rows * l0
+    pos, ptype, period, lists = channel(rows, l0)
+    vel = np.zeros((len(pos), 3))
+    vel[(ptype != FLUID) & (pos[:, 1] > height / 2), 2] = speed
+    vel, change = march(pos, ptype, period, lists, vel, 0.5 * height**2 / nu, ImplicitViscosity(
+        RheologyParams(nu=nu), tolerance=1e-12), steps=60)
+    assert change < 1e-12
+    fluid = ptype == FLUID
+    err = vel[fluid, 2] - speed * pos[fluid, 1] / height
+    assert np.sqrt(np.mean(err**2)) <= 0.02 * speed
+    assert np.all(vel[:, :2] == 0.0)
+
+
+def test_swirl_shear_yields_a_bingham_plug_that_gravity_alone_cannot_move():
+    """A Bingham channel (H = 1 m = 64 l0, mu_p = 10 Pa s, tau_y = 60 Pa, m = 1000 s) under an in-plane pressure
+    gradient of 100 Pa/m: the wall stress G H/2 = 50 Pa < tau_y, so at rest it is one plug (creep only, the
+    regularisation's, below 1e-3 m/s). Turn one plate at 10 m/s out of the plane: the swirl's shear (10 1/s)
+    yields the whole channel and the in-plane flow starts. Its profile is the 1D steady solution of the same
+    continuum equations (swirl_reference, finite differences) to the no-slip plane's half-spacing uncertainty,
+    RMS <= l0/(H/2) of the peak speed, as in the in-plane Bingham test."""
+    rows, height = 64, 1.0
+    l0 = height / rows
+    rho, nu, tau_y, m, grad_p, speed = 1000.0, 1e-2, 60.0, 1000.0, 100.0, 10.0
+    pos, ptype, period, lists = channel(rows, l0)
+    model = ImplicitViscosity(RheologyParams("bingham", rho=rho, nu=nu, yield_stress=tau_y, regularisation=m),
+                              tolerance=1e-10)
+    fluid = ptype == FLUID
+    parked, _ = march(pos, ptype, period, lists, np.zeros_like(pos), 5.0, model, body=grad_p / rho)
+    assert np.abs(parked[fluid, 0]).max() < 1e-3
+
+    vel = np.zeros((len(pos), 3))
+    vel[(ptype != FLUID) & (pos[:, 1] > height / 2), 2] = speed
+    vel, change = march(pos, ptype, period, lists, vel, 5.0, model, body=grad_p / rho)
+    y, u_ref = swirl_reference(rows, height, speed, rho, nu, tau_y, m, grad_p)
+    peak = u_ref.max()
+    assert change < 1e-9 * peak
+    assert peak > 0.5  # the plug moves: 0.76 m/s (mu_eff = mu_p + tau_y / 10 1/s = 16 Pa s)
+    got = vel[fluid, 0]
+    exact = np.interp(pos[fluid, 1], y, u_ref)
+    rms = np.sqrt(np.mean((got - exact) ** 2))
+    print(f"swirl-yielded Bingham channel: peak {peak:.3f} m/s, RMS {rms / peak:.4f} of it (bound "
+          f"{l0 / (height / 2):.4f}); parked creep {np.abs(parked[fluid, 0]).max():.2e} m/s")
+    assert rms <= l0 / (height / 2) * peak

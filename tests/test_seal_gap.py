@@ -78,6 +78,14 @@ def test_refused_settings_name_the_field():
         resolve("seal_gap", {"scene.dim": 3, "scene.swirl_force": True})
     with pytest.raises(ConfigError, match=r"scene.slab_layers = 8: .* at least 11 l0"):
         resolve("seal_gap", {"scene.dim": 3, "scene.slab_layers": 8})
+    with pytest.raises(ConfigError, match="scene.swirl = true with scene.dim = 3"):
+        resolve("seal_gap", {"scene.dim": 3, "scene.swirl": True})
+    with pytest.raises(ConfigError, match="scene.swirl = true with scene.labyrinth = 'grooves'"):
+        resolve("seal_gap", {"scene.swirl": True, "scene.labyrinth": "grooves"})
+    with pytest.raises(ConfigError, match="scene.swirl = true with scene.swirl_force = true"):
+        resolve("seal_gap", {"scene.swirl": True, "scene.swirl_force": True})
+    with pytest.raises(ConfigError, match="fluid.viscosity_scheme = 'explicit'.*allowed 'implicit'"):
+        resolve("seal_gap", {"scene.swirl": True, "fluid.viscosity_scheme": "explicit", **NEWTONIAN})
     with pytest.raises(ConfigError, match="scene.labyrinth_count"):
         resolve("seal_gap", {"scene.labyrinth": "grooves", "scene.labyrinth_count": 10})
     with pytest.raises(ConfigError, match="scene.labyrinth_depth"):
@@ -319,3 +327,48 @@ def test_the_default_run_is_seven_revolutions():
     cfg = resolve("seal_gap", {})
     assert cfg.run.end_time == pytest.approx(7 * 2 * math.pi / 11.0)
     assert resolve("seal_gap", {"scene.omega": 0.0}).run.end_time == pytest.approx(1.0)  # standing: the file's
+
+
+# --------------------------------------------------------------------------- the 2.5D section (scene.swirl)
+
+
+def test_swirl_is_passive_for_a_newtonian_mud_and_the_roller_drives_it(tmp_path):
+    """scene.swirl = true (scenes.seal_swirl): for a Newtonian mud with no centrifugal force the swirl does not act
+    back on the plane, so every in-plane number is the plain section's (same matrix, one more column); the roller's
+    walls hold w = omega R after the 0.05 s spin-up, everything else that is not fluid w = 0, and the gap's mud
+    swirls between the two (swirl ratio in (0, 1); plane Couette 0.5 once developed, w^2/nu = 0.18 s here)."""
+    from mps_opt.io.vtk import read_vtu
+    from mps_opt.run import simulate
+    from mps_opt.scenes.seal_slab import roller_mask
+
+    over = {"scene.dh": 0.25, "run.end_time": 0.06, "run.threads": 1, **NEWTONIAN}
+    plain = run(over)
+    cfg = resolve("seal_gap", {**over, "scene.swirl": True})
+    turning = simulate(cfg, tmp_path)
+    assert turning.status == "ok", turning.reason
+    for k in ("entrance_crossed_volume", "front_depth_final", "final_volume_ratio", "max_velocity"):
+        assert turning.metrics[k] == pytest.approx(plain.metrics[k], rel=1e-9, abs=1e-15), k
+    assert 0.0 < turning.metrics["swirl_ratio"] < 1.0
+    assert math.isnan(plain.metrics.get("swirl_ratio", math.nan))
+    pos, fields = read_vtu(sorted((tmp_path / "snapshots").glob("step_*.vtu"))[-1])
+    U = cfg.scene.omega * cfg.scene.gap_radius
+    roller = roller_mask(pos, fields["type"])
+    assert roller.sum() == turning.info["roller_wall_particles"] > 0
+    assert np.allclose(fields["swirl"][roller], U)
+    assert np.all(fields["swirl"][(fields["type"] != FLUID) & ~roller] == 0.0)
+    fluid = fields["type"] == FLUID
+    assert np.all((fields["swirl"][fluid] >= -1e-9 * U) & (fields["swirl"][fluid] <= U * (1 + 1e-9)))
+
+
+def test_the_swirl_lets_a_bingham_mud_in_that_the_static_section_holds_out():
+    """tau_y = 12.5 Pa, w = 3 mm at 11 rad/s: Bn = tau_y w / (mu_p U) = 0.75 < 1, so the swirl's shear alone yields
+    the mud in the gap (the 3D slab shows it, docs/seal.md). The plain section stops the front inside the gap and
+    the cavity stays dry; the 2.5D section lets the mud through to the cavity within the same 0.1 s."""
+    over = {"scene.dh": 0.25, "run.end_time": 0.1, "fluid.yield_stress": 12.5, "scene.stop_when_steady": False}
+    plain, turning = run(over), run({**over, "scene.swirl": True})
+    assert plain.info["bingham"] < 1.0
+    L = plain.info["gap_length_m"]
+    assert plain.metrics["front_depth_final"] < L - plain.info["l0"]
+    assert plain.metrics["cavity_inlet_crossed_volume"] == 0.0
+    assert turning.metrics["front_depth_final"] > L
+    assert turning.metrics["cavity_inlet_crossed_volume"] > 0.0

@@ -171,3 +171,23 @@ class SlidingSurface:
     def carry(self, points: np.ndarray, t0: float, t1: float) -> np.ndarray:
         """The particles do not move: the list check measures plain displacements."""
         return points
+
+
+@dataclass(frozen=True)
+class SwirlSurface:
+    """Wall particles of a 2.5D section's turning body: their circumferential velocity (the State.swirl of the
+    walls, m/s) is `speed` * s(t/ramp_time), the moving no-slip data of the swirl's viscous diffusion; the
+    particles themselves stay put (the body turns about an axis in the plane's normal direction, into itself)."""
+
+    index: np.ndarray
+    speed: float
+    ramp_time: float = 0.0
+    ramp: str = "cosine"
+
+    def __post_init__(self):
+        if self.ramp not in RAMPS:
+            raise ValueError(f"ramp = {self.ramp!r}: allowed one of {', '.join(RAMPS)}")
+
+    def at(self, t: float) -> float:
+        """The walls' swirl (m/s) at time t (s)."""
+        return float(self.speed * ramp_factor(t, self.ramp_time, self.ramp)[0])

@@ -115,3 +115,27 @@ def shear_rate(pos, vel, ptype, ns, ni, re, n0, period=None) -> np.ndarray:
         period = no_period(pos.shape[1])
     period = np.ascontiguousarray(period, dtype=np.float64)
     return shear_rate_of_gradient(velocity_gradient(pos, vel, ptype, ns, ni, re, n0, period))
+
+
+@nb.njit(cache=True, parallel=True)
+def _add_swirl_shear(gamma, grad_w):
+    """sqrt(γ̇² + |∇w|²) per particle, in place of gamma (1/s)."""
+    for i in nb.prange(gamma.shape[0]):
+        s = gamma[i] * gamma[i]
+        for c in range(grad_w.shape[1]):
+            s += grad_w[i, 0, c] * grad_w[i, 0, c]
+        gamma[i] = np.sqrt(s)
+    return gamma
+
+
+def swirl_shear_rate(pos, vel, swirl, ptype, ns, ni, re, n0, period=None) -> np.ndarray:
+    """γ̇ (1/s) of a 2.5D section (in-plane velocity `vel`, swirl w normal to the plane, both m/s): 2 D:D of the
+    full rate of strain is the in-plane part plus 2 · 2 (∂w/∂x_l / 2)² = |∇w|², since w does not vary normal to
+    the plane. The curvature term (−w/r of r ∂(w/r)/∂r) is dropped: the section is a thin gap, w/r ≪ |∇w|."""
+    if period is None:
+        period = no_period(pos.shape[1])
+    period = np.ascontiguousarray(period, dtype=np.float64)
+    gamma = shear_rate(pos, vel, ptype, ns, ni, re, n0, period)
+    w = np.zeros_like(pos)
+    w[:, 0] = swirl
+    return _add_swirl_shear(gamma, velocity_gradient(pos, w, ptype, ns, ni, re, n0, period))

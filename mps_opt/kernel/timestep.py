@@ -126,6 +126,10 @@ class State:
     short_idx: np.ndarray = field(default=None, repr=False)
     dirichlet: np.ndarray = field(default=None, repr=False)
     n_star: np.ndarray = field(default=None, repr=False)
+    swirl: np.ndarray | None = field(default=None, repr=False)
+    """A 2.5D section's circumferential velocity w (N,; m/s), normal to the plane; None = a plain section. Carried
+    by the particles, diffused by the implicit viscous step, sheared into the rheology; no pressure acts on it
+    (an axisymmetric pressure has no circumferential gradient)."""
 
 
 @dataclass(frozen=True)
@@ -184,15 +188,17 @@ def _ensure_list(setup, pos, lists, ref, walls=None, t_ref=0.0, t=0.0):
     return (ns, ni, ss, si), pos.copy(), 1
 
 
-def initial_state(pos, vel, ptype, setup: KernelSetup, p0=None) -> State:
-    """State at t = 0 with the history densities set to the initial number-density field."""
+def initial_state(pos, vel, ptype, setup: KernelSetup, p0=None, swirl=None) -> State:
+    """State at t = 0 with the history densities set to the initial number-density field; swirl (N,; m/s): a
+    2.5D section's circumferential velocity (State.swirl), None for none."""
     pos = np.ascontiguousarray(pos, dtype=np.float64)
     (ns, ni, ss, si), _, _ = _ensure_list(setup, pos, None, None)
     n = ops.number_density(pos, ss, si, setup.re_n, setup.periodic)
     p = np.zeros(pos.shape[0]) if p0 is None else np.asarray(p0, dtype=np.float64).copy()
     return State(pos=pos, vel=np.ascontiguousarray(vel, dtype=np.float64), p=p, ptype=ptype, n_prev=n,
                  nbr_start=ns, nbr_idx=ni, nbr_ref=pos.copy(), short_start=ss, short_idx=si,
-                 dirichlet=np.zeros(pos.shape[0], dtype=np.bool_), n_star=n.copy())
+                 dirichlet=np.zeros(pos.shape[0], dtype=np.bool_), n_star=n.copy(),
+                 swirl=None if swirl is None else np.array(swirl, dtype=np.float64))
 
 
 def _pressure_acceleration(state: State, setup: KernelSetup, lists) -> np.ndarray:
@@ -210,12 +216,14 @@ def _pressure_acceleration(state: State, setup: KernelSetup, lists) -> np.ndarra
 
 
 def advance(state: State, setup: KernelSetup, dt: float, body_accel: np.ndarray | None = None,
-            walls=None) -> tuple[State, StepInfo]:
+            walls=None, swirl_walls=None) -> tuple[State, StepInfo]:
     """Advance by dt (s): returns the new State and this step's StepInfo.
 
     body_accel: (N, dim) extra acceleration of fluid particles (m/s^2), e.g. the centrifugal force of a
     rotating frame. walls: a RigidMotion (kernel.motion) whose particles are put at their prescribed positions
-    and velocities of t + dt before n* is taken, so the PPE sees the wall where it will be."""
+    and velocities of t + dt before n* is taken, so the PPE sees the wall where it will be. swirl_walls: a
+    kernel.motion.SwirlSurface giving the walls' swirl at t + dt, the Dirichlet data of State.swirl (which needs
+    the implicit viscous step)."""
     clock = _Clock()
     fluid = state.ptype == FLUID
     rebuilt = 0
@@ -233,15 +241,27 @@ def advance(state: State, setup: KernelSetup, dt: float, body_accel: np.ndarray 
                                           setup.lap_coef, 0.0 if implicit is not None else setup.nu,
                                           setup.gravity, dt, body_accel, setup.re_n, setup.periodic)
     visc = None
+    swirl = state.swirl
+    if swirl is not None and implicit is None:
+        raise ValueError("State.swirl needs the implicit viscous step (fluid.viscosity_scheme = 'implicit')")
     wall_end = walls.at(state.t + dt) if walls is not None else None  # (positions, velocities) at t + dt
     if implicit is not None:  # u* of (I - dt L_nu) u* = u + dt (g + a_body), walls as Dirichlet data at t + dt
         clock.lap("explicit")
         if walls is not None:
             vel_star[walls.index] = wall_end[1]
-        vel_star, visc = implicit_viscous_step(state.pos, state.vel, vel_star, state.ptype, lists[0], lists[1],
+        vel_k = state.vel
+        if swirl is not None:  # the swirl rides along as one more velocity column
+            swirl = swirl.copy()
+            if swirl_walls is not None:
+                swirl[swirl_walls.index] = swirl_walls.at(state.t + dt)
+            vel_k = np.column_stack((state.vel, state.swirl))
+            vel_star = np.column_stack((vel_star, swirl))
+        vel_star, visc = implicit_viscous_step(state.pos, vel_k, vel_star, state.ptype, lists[0], lists[1],
                                                setup.re_lap, setup.lap_coef, setup.re_grad, setup.n0_grad, dt,
                                                implicit, period=setup.periodic,
                                                pressure_accel=_pressure_acceleration(state, setup, lists))
+        if swirl is not None:
+            vel_star, swirl = np.ascontiguousarray(vel_star[:, :setup.dim]), vel_star[:, setup.dim].copy()
         clock.lap("viscous")
     n_km1 = state.n_prev if state.step > 0 else n_k
     pos_star = state.pos.copy()
@@ -322,7 +342,7 @@ def advance(state: State, setup: KernelSetup, dt: float, body_accel: np.ndarray 
 
     new = replace(state, pos=pos_new, vel=vel_new, p=p, n_prev=n_k, t=state.t + dt,
                   step=state.step + 1, nbr_start=ns, nbr_idx=ni, nbr_ref=ref, nbr_ref_t=ref_t, short_start=ss,
-                  short_idx=si, dirichlet=dirichlet, n_star=n_star)
+                  short_idx=si, dirichlet=dirichlet, n_star=n_star, swirl=swirl)
     info = StepInfo(ppe_iterations=res.iterations, ppe_converged=res.converged, ppe_residual=res.residual,
                     unknowns=system.size, rebuilt=rebuilt, stage_s=clock.stages,
                     viscous_iterations=0 if visc is None else visc.iterations,

@@ -69,6 +69,9 @@ class SceneSetup:
     period: tuple = ()
     """Periodic box lengths (m) per axis, 0 = not periodic (the kernel's minimum image; y and z only): positions
     run unwrapped and are wrapped into [0, period) only for output (io.rundir)."""
+    swirl: Any = None
+    """kernel.motion.SwirlSurface of a 2.5D section's turning walls: the run then carries State.swirl (the
+    circumferential velocity, written as the VTU field `swirl`) and gives the sampler `swirl=`; None = none."""
     snapshot_fields: dict | None = None
     """Constant per-particle fields written into every VTU snapshot ({name: (N,) or (N, dim) array}), e.g. where
     each fluid particle started; the run keeps the particles' order (a lost particle keeps its index)."""

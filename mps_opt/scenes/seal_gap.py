@@ -38,6 +38,7 @@ from .ingress_zone import PenetrationZone
 from .scene_file import LATTICE_PER_PARTICLE, build_scene
 from .seal_geometry import LABYRINTHS, SealLayout, layout_from_file
 from .seal_slab import min_layers, slab_scene
+from .seal_swirl import swirl_section
 
 SECTION_FILE = "seal_gap_2d"
 YIELD_RHEOLOGIES = ("bingham", "herschel_bulkley")
@@ -83,6 +84,9 @@ class SealGapParams:
     stop_when_steady: bool = param(True, choices=(True, False),
                                    doc="end the run once the ingress has been steady (scenes.ingress_metrics) for "
                                        "2 windows T, instead of running to the end time")
+    swirl: bool = param(False, choices=(True, False),
+                        doc="2D: the 2.5D section, which also carries the mud's circumferential velocity (the swirl "
+                            "the roller drags along at omega R, its shear yielding a Bingham mud; scenes.seal_swirl)")
     slab_layers: int = param(11, lo=4, hi=64, doc="3D: the slab's length along the circumference in l0 (periodic; "
                                                   "at least 3 neighbour-list radii, 11 at the kernel defaults)")
 
@@ -141,6 +145,8 @@ class SealGapScene:
         p, f = cfg.scene, cfg.fluid
         if p.dim == 3:
             self._check_slab(cfg)
+        if p.swirl:
+            self._check_swirl(cfg)
         layout = self.layout(cfg)
         l0 = self.spacing(cfg, layout)
         layout.check(l0, {"head": "scene.head", "depth": "scene.labyrinth_depth", "count": "scene.labyrinth_count"})
@@ -179,6 +185,23 @@ class SealGapScene:
                               "(3 neighbour-list radii) at these kernel radii and skin; allowed "
                               f"{need} <= scene.slab_layers <= 64")
 
+    @staticmethod
+    def _check_swirl(cfg) -> None:
+        """The 2.5D section's limits (scenes.seal_swirl): 2D, a plain gap, no stand-in force, the implicit step."""
+        p = cfg.scene
+        if p.dim != 2:
+            raise ConfigError("scene.swirl = true with scene.dim = 3: the slab carries the swirl itself; allowed "
+                              "scene.swirl = false in 3D")
+        if p.labyrinth != "none":
+            raise ConfigError(f"scene.swirl = true with scene.labyrinth = {p.labyrinth!r}: the turning walls are "
+                              "found for the plain gap only; allowed scene.labyrinth = 'none'")
+        if p.swirl_force:
+            raise ConfigError("scene.swirl = true with scene.swirl_force = true: the stand-in force assumes a swirl "
+                              "the section now carries; allowed one of them")
+        if cfg.fluid.viscosity_scheme != "implicit":
+            raise ConfigError(f"scene.swirl = true with fluid.viscosity_scheme = {cfg.fluid.viscosity_scheme!r}: the "
+                              "swirl is diffused by the implicit viscous step; allowed 'implicit'")
+
     def case(self, cfg) -> dict:
         """The design's sizes and non-dimensional numbers (for the record's info; docs/seal.md)."""
         p, f = cfg.scene, cfg.fluid
@@ -201,7 +224,8 @@ class SealGapScene:
                 "yield_stress_pa": ty, "plastic_viscosity_pa_s": mu,
                 "poiseuille_q_m2_s": w**3 * g * lay.exit_head / (12.0 * nu * Lp) if nu > 0 else inf,
                 "fill_time_s": 12.0 * nu * Lp / (g * w**3 * k),
-                "swirl_accel_m_s2": (0.5 * p.omega) ** 2 * p.gap_radius, "swirl_force": p.swirl_force}
+                "swirl_accel_m_s2": (0.5 * p.omega) ** 2 * p.gap_radius, "swirl_force": p.swirl_force,
+                "swirl_carried": p.swirl or p.dim == 3}
 
     def scene_file(self, cfg):
         """(SceneFile, SealLayout, l0 in m) of cfg's design: the shipped file with its bodies, bath, zones and
@@ -235,6 +259,8 @@ class SealGapScene:
                                           x0=0.0, x1=lay.gap_length)
         scene.info.update(self.case(cfg))
         scene.info["bath_level_m"] = lay.level
+        if p.swirl:
+            scene = swirl_section(scene, lay, p.omega * p.gap_radius)
         if p.dim == 3:
             from ..kernel.weights import lattice_constants  # numba: not at import (configs are checked without it)
 
