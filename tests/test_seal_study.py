@@ -11,19 +11,30 @@ import pytest
 STUDIES = Path(__file__).parents[1] / "studies"
 
 
-def test_the_study_crosses_width_labyrinth_and_mud_and_replicates_one_point():
-    """2 widths x 3 labyrinths x (Newtonian + 3 yield stresses) on the lattice start, and the default design with
-    the 5 Pa mud twice more from jittered starts; no rotation axis (omega is the scene's default everywhere)."""
+def test_the_study_crosses_width_labyrinth_and_mud_and_rotation_and_replicates_one_point():
+    """2 widths x 3 labyrinths x (Newtonian + 3 yield stresses) on the plain section (a standing roller: omega is the
+    scene's default, no swirl carried), 2 widths x 3 yield stresses x 3 speeds on the 2.5D section (plain gap),
+    and the default design with the 5 Pa mud twice more from jittered starts."""
     from mps_opt.sweep.campaign import expand_campaign, load_campaign
 
     designs = expand_campaign(load_campaign(str(STUDIES / "seal.toml")))
-    assert len(designs) == 26
+    assert len(designs) == 26 + 18
     cfgs = [d["run_config"] for d in designs]
-    lattice = [c for c in cfgs if c["run"]["seed"] is None]
+    assert not any(c["scene"]["swirl_force"] for c in cfgs)
+    plain = [c for c in cfgs if not c["scene"]["swirl"]]
+    lattice = [c for c in plain if c["run"]["seed"] is None]
     seen = {(c["scene"]["gap_width"], c["scene"]["labyrinth"], c["fluid"]["rheology"], c["fluid"]["yield_stress"])
             for c in lattice}
     assert len(seen) == len(lattice) == 24
-    assert {c["scene"]["omega"] for c in cfgs} == {11.0} and not any(c["scene"]["swirl_force"] for c in cfgs)
+    assert {c["scene"]["omega"] for c in plain} == {11.0}
+    turning = [c for c in cfgs if c["scene"]["swirl"]]
+    grid = {(c["scene"]["gap_width"], c["fluid"]["yield_stress"], c["scene"]["omega"]) for c in turning}
+    assert len(grid) == len(turning) == 18
+    assert {c["scene"]["labyrinth"] for c in turning} == {"none"} and {c["fluid"]["rheology"] for c in turning} == {
+        "bingham"}
+    assert {g[2] for g in grid} == {5.5, 11.0, 22.0}
+    # every turning design has its standing reference among the plain runs
+    assert {(g[0], g[1]) for g in grid} <= {(w, t) for w, lab, _, t in seen if lab == "none"}
     seeded = [c for c in cfgs if c["run"]["seed"] is not None]
     assert sorted(c["run"]["seed"] for c in seeded) == [1, 2]
     point = {(c["scene"]["gap_width"], c["scene"]["labyrinth"], c["fluid"]["yield_stress"]) for c in seeded}
@@ -45,8 +56,11 @@ def test_quick_study_lets_newtonian_mud_in_and_holds_mud_below_the_static_criter
     * the 5 Pa mud (S = 5.1) enters too (at least 10 particle volumes), less than the Newtonian mud: it flows
       slower and stops once the level difference falls to 2 tau_y L / (rho g w) = 3.9 mm, where the plug's wall
       stress holds it; its replicate from a jittered start lands within 5 particle volumes of it (measured: 1);
-    * every run keeps its volume within 2 %; the report writes its table and both figures, judges the mud's effect
-      real against the measured scatter, and leaves gap shape untested (one design)."""
+    * the 5 Pa mud with the roller turning (2.5D section, Bn 0.3 < 1) is yielded by the swirl all along the gap, so
+      no plug holds the head: by 0.4 s its bath and cavity levels differ by less than the standing mud's stop,
+      2 tau_y L / (rho g w), and more has entered than with the roller standing (measured 73 against 11 mm^2);
+    * every run keeps its volume within 2 %; the report writes its table and both figures, judges the mud's and the
+      rotation's effects real against the measured scatter, and leaves gap shape untested (one design)."""
     from mps_opt.config import from_dict
     from mps_opt.report.seal_report import seal_report
     from mps_opt.run import simulate
@@ -59,8 +73,9 @@ def test_quick_study_lets_newtonian_mud_in_and_holds_mud_below_the_static_criter
         assert r["status"] == "ok", r["reason"]
         recs[str(k)] = r
         rows.append({"key": str(k), "status": r["status"], **design["labels"]})
-    by = {(r["info"]["yield_stress_pa"], r["seed"]): r for r in recs.values()}
-    newt, mud5, held, rep = by[(0.0, None)], by[(5.0, None)], by[(64.0, None)], by[(5.0, 1)]
+    by = {(r["info"]["yield_stress_pa"], r["seed"], r["config"]["scene"]["swirl"]): r for r in recs.values()}
+    newt, mud5, held, rep = by[(0.0, None, False)], by[(5.0, None, False)], by[(64.0, None, False)], by[(5.0, 1, False)]
+    turning = by[(5.0, None, True)]
     for r in recs.values():
         assert abs(r["metrics"]["final_volume_ratio"] - 1.0) <= 0.02
     info = newt["info"]
@@ -78,6 +93,12 @@ def test_quick_study_lets_newtonian_mud_in_and_holds_mud_below_the_static_criter
     assert 10 * l0**2 <= mud5["metrics"]["ingress_volume"] < m["ingress_volume"]
     assert abs(rep["metrics"]["ingress_volume"] - mud5["metrics"]["ingress_volume"]) <= 5 * l0**2
     assert set(newt["profiles"]["ingress"]) == {"t", "entrance_crossed", "cavity_inlet_crossed", "front_depth"}
+    tm, ti = turning["metrics"], turning["info"]
+    fl = turning["config"]["fluid"]
+    stop_head = 2.0 * fl["yield_stress"] * L / (fl["rho"] * fl["gravity"] * w)  # 3.9 mm
+    assert ti["bingham"] < 1.0 and 0.0 < tm["swirl_ratio"] < 1.0
+    assert tm["bath_level_m"] - tm["cavity_level_m"] < stop_head
+    assert tm["ingress_volume"] > mud5["metrics"]["ingress_volume"] + 5 * l0**2
 
     summary = seal_report(pd.DataFrame(rows), camp, recs, tmp_path)
     rep_dir = tmp_path / "report"
@@ -85,7 +106,11 @@ def test_quick_study_lets_newtonian_mud_in_and_holds_mud_below_the_static_criter
         assert (rep_dir / name).stat().st_size > 0, name
     assert summary["figures"] == ["ranking.png", "ingress_vs_time.png"]
     table = pd.read_csv(rep_dir / "seal_table.csv")
-    assert len(table) == 4 and {"ingress_mm2", "static_ratio", "cpu_s_per_simulated_s"} <= set(table.columns)
+    assert len(table) == 5 and {"ingress_mm2", "static_ratio", "swirl_speed_m_s", "cpu_s_per_simulated_s"} <= set(
+        table.columns)
+    effects = pd.read_csv(rep_dir / "seal_effects.csv")
+    rot = effects[effects["factor"] == "rotation"]
+    assert len(rot) == 1 and rot["reference"].iloc[0] == "standing" and bool(rot["exceeds_scatter"].iloc[0])
     assert table["cpu_s_per_simulated_s"].notna().all()
     assert summary["verdict"]["mud_changes_ingress"] is True
     assert summary["verdict"]["gap_shape_changes_ingress"] is None

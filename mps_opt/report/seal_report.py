@@ -35,12 +35,12 @@ from mps_opt.report.style import new_figure, save
 from mps_opt.runs.results import CPU_RATE, LOOP_RATE, cpu_rate
 
 NEWTONIAN = "Newtonian"
-FACTORS = {"gap width": "gap_width_mm", "labyrinth": "labyrinth", "mud": "mud"}
+FACTORS = {"gap width": "gap_width_mm", "labyrinth": "labyrinth", "mud": "mud", "rotation": "swirl_speed_m_s"}
 """Factor of the effects table -> the design column that carries it."""
-DESIGN = ("gap_width_mm", "gap_length_mm", "head_mm", "labyrinth", "mud", "l0_mm")
+DESIGN = ("gap_width_mm", "gap_length_mm", "head_mm", "labyrinth", "mud", "swirl_speed_m_s", "l0_mm")
 """The columns that make a design point: runs equal in all of them are realisations of one point."""
 TABLE_COLUMNS = ["group", "gap_width_mm", "gap_length_mm", "path_length_mm", "head_mm", "labyrinth", "mud",
-                 "tau_y_pa", "static_ratio", "bingham", "seed", "status", "ingress_mm2", "ingress_particles",
+                 "swirl_speed_m_s", "tau_y_pa", "static_ratio", "bingham", "seed", "status", "ingress_mm2", "ingress_particles",
                  "enters", "front_max_mm", "front_final_mm", "reaches_cavity_s", "half_ingress_s", "ingress_steady",
                  "steady_time_s", "ingress_rate_mm2_s", "bath_level_mm", "cavity_level_mm", "level_reached",
                  "volume_ratio",
@@ -76,6 +76,12 @@ def labyrinth_label(info: dict) -> str:
     if kind == "none":
         return kind
     return f"{kind} {int(_num(info.get('labyrinth_count')))} x {1e3 * _num(info.get('labyrinth_depth_m')):g} mm"
+
+
+def swirl_speed(info: dict) -> float:
+    """The roller's rim speed (m/s) where the model carries the swirl (the 2.5D section, the 3D slab), else 0: a
+    plain section sees a standing roller whatever omega its record states."""
+    return _num(info.get("rim_speed_m_s")) if info.get("swirl_carried") else 0.0
 
 
 def first_time(t: np.ndarray, v: np.ndarray, level: float) -> float:
@@ -119,6 +125,7 @@ def seal_table(df: pd.DataFrame, recs: dict) -> pd.DataFrame:
                "gap_width_mm": _mm(info.get("gap_width_m")), "gap_length_mm": _mm(info.get("gap_length_m")),
                "path_length_mm": _mm(info.get("path_length_m")), "head_mm": _mm(info.get("head_m")),
                "labyrinth": labyrinth_label(info), "mud": mud_label(info, cfg),
+               "swirl_speed_m_s": swirl_speed(info),
                "tau_y_pa": _num(info.get("yield_stress_pa")), "static_ratio": _num(info.get("static_ratio")),
                "bingham": _num(info.get("bingham")), "seed": "" if seed is None else str(int(seed)),
                "l0_mm": _mm(l0), "ingress_mm2": 1e6 * vol, "ingress_particles": vol / (l0 * l0),
@@ -176,6 +183,8 @@ def _reference(factor: str, levels) -> Any:
         return min(levels)
     if factor == "labyrinth":
         return "none" if "none" in levels else None
+    if factor == "rotation":
+        return min(levels)
     return NEWTONIAN if NEWTONIAN in levels else None
 
 
@@ -217,14 +226,18 @@ LENGTHS = {"gap_width_mm": "w", "gap_length_mm": "L", "head_mm": "head"}
 
 
 def _level(col: str, v) -> str:
-    """A level as text: lengths with their unit ('4 mm'), the rest as it is."""
+    """A level as text: lengths with their unit ('4 mm'), the swirl's rim speed ('U 0.77 m/s'), the rest as it is."""
+    if col == "swirl_speed_m_s":
+        return f"U {v:.3g} m/s" if v > 0 else "standing"
     return f"{v:g} mm" if col in LENGTHS else str(v)
 
 
 def _describe(col: str, v) -> str:
-    """A fixed design attribute as text: 'w 3 mm', 'labyrinth none', 'Bingham tau_y 5 Pa'."""
+    """A fixed design attribute as text: 'w 3 mm', 'labyrinth none', 'Bingham tau_y 5 Pa', 'U 0.77 m/s'."""
     if col in LENGTHS:
         return f"{LENGTHS[col]} {v:g} mm"
+    if col == "swirl_speed_m_s":
+        return _level(col, v)
     return f"labyrinth {v}" if col == "labyrinth" else str(v)
 
 
@@ -249,7 +262,8 @@ def _muds(table: pd.DataFrame) -> list[str]:
 
 
 def _design_name(r) -> str:
-    return f"w {r['gap_width_mm']:g} mm, {r['labyrinth']}"
+    turning = f", U {r['swirl_speed_m_s']:.3g} m/s" if r.get("swirl_speed_m_s", 0.0) > 0 else ""
+    return f"w {r['gap_width_mm']:g} mm, {r['labyrinth']}{turning}"
 
 
 def _colour(labyrinth: str) -> str:
@@ -278,7 +292,7 @@ def ranking_figure(table: pd.DataFrame, rep: Path) -> str | None:
             if r["enters"] != "yes":
                 note = f"{note}  dry, front {r['front_max_mm']:.1f} mm".strip()
             reps = sub[(sub["seed"] != "") & (sub["gap_width_mm"] == r["gap_width_mm"])
-                       & (sub["labyrinth"] == r["labyrinth"])]
+                       & (sub["labyrinth"] == r["labyrinth"]) & (sub["swirl_speed_m_s"] == r["swirl_speed_m_s"])]
             right = max([r["ingress_mm2"], *reps["ingress_mm2"]]) if np.isfinite(r["ingress_mm2"]) else 0.0
             ax.text(right + 0.03 * top, k, note, va="center", fontsize=6)
             if len(reps):
