@@ -114,6 +114,7 @@ def test_quick_study_lets_newtonian_mud_in_and_holds_mud_below_the_static_criter
     assert table["cpu_s_per_simulated_s"].notna().all()
     assert summary["verdict"]["mud_changes_ingress"] is True
     assert summary["verdict"]["gap_shape_changes_ingress"] is None
+    assert summary["verdict"]["rotation_changes_ingress"] is True
     assert len(summary["scatter"]["points"]) == 1
     text = (rep_dir / "index.md").read_text()
     assert "Scatter." in text and "The source's claim" in text

@@ -422,13 +422,16 @@ def verdict(table: pd.DataFrame, effects: pd.DataFrame, scatter: dict) -> tuple[
     mud = out.get("mud", {}).get("exceed_scatter", 0)
     out["gap_shape_changes_ingress"] = shape > 0 if ("gap width" in out or "labyrinth" in out) else None
     out["mud_changes_ingress"] = mud > 0 if "mud" in out else None
+    out["rotation_changes_ingress"] = out["rotation"]["exceed_scatter"] > 0 if "rotation" in out else None
 
     def said(flag):
         return "not tested" if flag is None else ("yes" if flag else "no, not beyond the scatter")
 
     lines.append(f"* **The source's claim** (\"changing mud properties and gap shape guides a design that resists "
                  f"ingress\"): mud properties change ingress: {said(out['mud_changes_ingress'])}; gap shape (width, "
-                 f"labyrinth) changes ingress: {said(out['gap_shape_changes_ingress'])} (counts above).")
+                 f"labyrinth) changes ingress: {said(out['gap_shape_changes_ingress'])}; the roller's rotation (the "
+                 f"2.5D section against the standing roller) changes it: {said(out['rotation_changes_ingress'])} "
+                 "(counts above).")
     return lines, out
 
 
