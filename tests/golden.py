@@ -23,7 +23,15 @@ DATA = Path(__file__).resolve().parent / "data"
 POINTS = np.array([[0.1, 0.1], [0.5, 0.3], [0.91, 0.37], [0.64, 0.15], [1.0, 1.0], [0.33, 0.77]])
 """(beta, gamma) where every surface, classifier and P(feasible) is compared."""
 COUNTS = {"runs_total": 0, "runs_reused": 0, "runs_computed": 0, "runs_diverged": 0}
-RTOL = 1e-9
+RTOL = 1e-4
+"""Relative tolerance of the comparison. The surfaces' length scales are the maximum of a log marginal likelihood
+found by scikit-learn's L-BFGS-B to its stopping rule, so they (and what follows from them) are defined only to
+about sqrt(ftol) ~ 1e-5 relative: measured on 2026-12-23 with numpy 2.4.6, scipy 1.17.1, scikit-learn 1.9.1 against
+the answers made at 5415876, at most 8e-6 on a length scale and 3e-6 on a P(feasible) above 1e-12. 1e-9 held only
+while the libraries did not change; a change of the analysis itself moves these numbers by 1e-3 or more."""
+ATOL = 1e-12
+"""Absolute tolerance: P(feasible) of points deep in the infeasible region (1e-27 and the like) are the tail of a
+normal CDF, whose relative value follows every digit of its argument."""
 
 
 def _labels_key(labels: Mapping[str, Any]) -> tuple:
@@ -89,7 +97,7 @@ def answer(analysis) -> dict[str, Any]:
 
 def compare(expected: Any, actual: Any, where: str = "$", rtol: float = RTOL) -> list[str]:
     """Differences between two plain-JSON answers: keys of ``expected`` must be in ``actual`` (extra keys in
-    ``actual`` are allowed), floats equal to ``rtol`` relative (1e-300 absolute), the rest exactly."""
+    ``actual`` are allowed), floats equal to ``rtol`` relative or ATOL absolute, the rest exactly."""
     if isinstance(expected, dict):
         if not isinstance(actual, dict):
             return [f"{where}: expected an object, got {actual!r}"]
@@ -105,7 +113,7 @@ def compare(expected: Any, actual: Any, where: str = "$", rtol: float = RTOL) ->
             return [f"{where}: expected a list of {len(expected)}, got {actual!r}"]
         return [d for i, (e, a) in enumerate(zip(expected, actual)) for d in compare(e, a, f"{where}[{i}]", rtol)]
     if isinstance(expected, float) and not isinstance(expected, bool) and isinstance(actual, (int, float)):
-        if math.isclose(expected, float(actual), rel_tol=rtol, abs_tol=1e-300):
+        if math.isclose(expected, float(actual), rel_tol=rtol, abs_tol=ATOL):
             return []
         return [f"{where}: {expected!r} != {actual!r}"]
     return [] if expected == actual and type(expected) is type(actual) else [f"{where}: {expected!r} != {actual!r}"]

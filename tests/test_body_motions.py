@@ -129,7 +129,8 @@ def test_a_body_sliding_past_fluid_forces_a_list_rebuild():
     particle has come within the kernel radius of the fluid particle and is not in the old list. BodyMotions'
     check sees the slide and rebuilds, and the new list has the pair."""
     radius, skin = 1.0, 0.2
-    setup = SimpleNamespace(skin=skin, list_radius=radius + skin, short_radius=radius + skin)
+    setup = SimpleNamespace(skin=skin, list_radius=radius + skin, short_radius=radius + skin,
+                            periodic=None)
     fluid = np.array([[0.0, 0.0]])
     row = np.stack([np.arange(1.6, 4.0, 0.5), np.full(5, 0.5)], axis=1)  # nearest wall particle 1.68 away
     still = np.array([[-5.0, 0.0]])  # a second body, so there are two motions

@@ -1,7 +1,8 @@
 """The study answers of recorded data are unchanged: the stored records of tests/data/ (a real smoke study
 and the paper study's 242-run design with fake still-water records), re-analysed by the current code, give
 the golden answers made at commit 5415876 (optimum, P(feasible), feasible areas and nodes, surface means /
-stds / Q2 / length-scales at fixed points, classifiers, Pareto runs, standard point, summary) to 1e-9."""
+stds / Q2 / length-scales at fixed points, classifiers, Pareto runs, standard point, summary) to golden.RTOL
+(1e-4: the surfaces' hyperparameters are an optimiser's answer, defined to ~1e-5 across library versions)."""
 
 from __future__ import annotations
 
