@@ -1,12 +1,13 @@
-"""Figures and table of the seal gap's 3D check (docs/seal.md): the periodic slab with the roller turning, the
-slab at rest and the 2D section, all at one design point.
+"""Figures and table of the seal gap's 3D check (docs/seal.md): the periodic slab with the roller turning against
+the 2.5D section and the plain 2D section (and any other seal_gap run), all at one design point.
 
-    python benchmarks/seal_slab_figures.py TURNING_DIR RESTING_DIR SECTION_DIR [--out docs/figures/seal-3d]
+    python benchmarks/seal_slab_figures.py SLAB_DIR OTHER_DIR [OTHER_DIR ...] [--out docs/figures/seal-3d]
 
-Each DIR is a `python -m mps_opt.run seal_gap ... --out DIR` folder (record.json, timeseries.csv, snapshots).
-Writes ingress.png (front and crossed volume against time), table.md (metrics and cost per run) and, from the
-turning slab's last snapshot, the mud's free surface (surface.vtp/.stl/.png, io.isosurface; the slab tiled three
-times along the circumference so the periodic ends do not look like walls)."""
+Each DIR is a `python -m mps_opt.run seal_gap ... --out DIR` folder (record.json, timeseries.csv, snapshots); the
+first is the 3D slab. Each run is labelled from its record (model and rim speed). Writes ingress.png (front and
+crossed volume against time), table.md (metrics and cost per run) and, from the slab's last snapshot, the mud's
+free surface (surface.vtp/.stl/.png, io.isosurface; the slab tiled three times along the circumference so the
+periodic ends do not look like walls)."""
 from __future__ import annotations
 
 import argparse
@@ -19,7 +20,17 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-LABELS = ("3D slab, roller turning", "3D slab, roller standing", "2D section")
+
+
+def label(rec: dict) -> str:
+    """'3D slab, roller turning', '2.5D section, roller turning', '2D section (standing roller)' from a record."""
+    info = rec["info"]
+    model = str(info.get("model", ""))
+    if model.startswith("3D"):
+        return "3D slab, roller " + ("turning" if info.get("rim_speed_slab_m_s", 0.0) > 0 else "standing")
+    if model.startswith("2.5D"):
+        return "2.5D section, roller " + ("turning" if info.get("rim_speed_m_s", 0.0) > 0 else "standing")
+    return "2D section (standing roller)"
 
 
 def _load(d: Path) -> dict:
@@ -31,7 +42,7 @@ def _load(d: Path) -> dict:
 def _row(label: str, run: dict) -> str:
     m, t, i = run["rec"]["metrics"], run["rec"]["timings"], run["rec"]["info"]
     swirl = m.get("swirl_ratio", float("nan"))
-    return (f"| {label} | {run['rec']['status']} | {1e3 * m['front_depth_final']:.2f} | "
+    return (f"| {label} | {run['rec']['status']} | {t['simulated_s']:.3f} | {1e3 * m['front_depth_final']:.2f} | "
             f"{1e6 * m['entrance_crossed_volume']:.2f} | {1e6 * m['cavity_inlet_crossed_volume']:.3f} | "
             f"{'—' if swirl != swirl else f'{swirl:.2f}'} | {m['final_volume_ratio']:.3f} | {t['particles']} | "
             f"{t['steps']} | {t['us_per_particle_step']:.1f} | {t['run_s'] / 60:.1f} |  {i.get('bingham', float('nan')):.2f} |")
@@ -57,21 +68,22 @@ def _surface(run: dict, out: Path) -> dict | None:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("dirs", type=Path, nargs=3, metavar="DIR")
+    ap.add_argument("dirs", type=Path, nargs="+", metavar="DIR")
     ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[1] / "docs" / "figures" / "seal-3d")
     args = ap.parse_args(argv)
     for d in args.dirs:
         if not (d / "record.json").is_file():
             ap.error(f"{d}: no record.json (a finished `python -m mps_opt.run seal_gap --out DIR` folder)")
     runs = [_load(d) for d in args.dirs]
+    labels = [label(r["rec"]) for r in runs]
     args.out.mkdir(parents=True, exist_ok=True)
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
-    for label, run, style in zip(LABELS, runs, ("-", "--", ":")):
+    for name, run, style in zip(labels, runs, ("-", "--", ":", "-.")):
         ts = run["ts"]
-        a1.plot(ts["t"], 1e3 * ts["front_depth"], style, label=label)
-        a2.plot(ts["t"], 1e6 * ts["entrance_crossed"], style, label=f"{label}: entrance")
-        a2.plot(ts["t"], 1e6 * ts["cavity_inlet_crossed"], style, alpha=0.5, label=f"{label}: cavity inlet")
-    L = runs[2]["rec"]["info"]["gap_length_m"]
+        a1.plot(ts["t"], 1e3 * ts["front_depth"], style, label=name)
+        a2.plot(ts["t"], 1e6 * ts["entrance_crossed"], style, label=f"{name}: entrance")
+        a2.plot(ts["t"], 1e6 * ts["cavity_inlet_crossed"], style, alpha=0.5, label=f"{name}: cavity inlet")
+    L = runs[0]["rec"]["info"]["gap_length_m"]
     a1.axhline(1e3 * L, color="grey", lw=0.8)
     a1.set(xlabel="t (s)", ylabel="deepest mud along the gap (mm)", title=f"front (gap length {1e3 * L:.0f} mm)")
     a2.set(xlabel="t (s)", ylabel="mud crossed (mm² per unit depth)", title="crossed volume")
@@ -79,10 +91,10 @@ def main(argv=None) -> int:
     a2.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(args.out / "ingress.png", dpi=110)
-    lines = ["| run | status | front (mm) | entered the gap (mm²) | entered the cavity (mm²) | swirl ratio | "
+    lines = ["| run | status | t (s) | front (mm) | entered the gap (mm²) | entered the cavity (mm²) | swirl ratio | "
              "final volume ratio | particles | steps | µs/particle-step | run (min) | Bn |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    lines += [_row(label, run) for label, run in zip(LABELS, runs)]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines += [_row(name, run) for name, run in zip(labels, runs)]
     (args.out / "table.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     surf = _surface(runs[0], args.out)
