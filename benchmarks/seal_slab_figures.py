@@ -78,11 +78,11 @@ def main(argv=None) -> int:
     labels = [label(r["rec"]) for r in runs]
     args.out.mkdir(parents=True, exist_ok=True)
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
-    for name, run, style in zip(labels, runs, ("-", "--", ":", "-.")):
-        ts = run["ts"]
-        a1.plot(ts["t"], 1e3 * ts["front_depth"], style, label=name)
-        a2.plot(ts["t"], 1e6 * ts["entrance_crossed"], style, label=f"{name}: entrance")
-        a2.plot(ts["t"], 1e6 * ts["cavity_inlet_crossed"], style, alpha=0.5, label=f"{name}: cavity inlet")
+    for k, (name, run) in enumerate(zip(labels, runs)):
+        ts, c = run["ts"], f"C{k}"
+        a1.plot(ts["t"], 1e3 * ts["front_depth"], color=c, label=name)
+        a2.plot(ts["t"], 1e6 * ts["entrance_crossed"], color=c, label=f"{name}: entrance")
+        a2.plot(ts["t"], 1e6 * ts["cavity_inlet_crossed"], "--", color=c, label=f"{name}: cavity inlet")
     L = runs[0]["rec"]["info"]["gap_length_m"]
     a1.axhline(1e3 * L, color="grey", lw=0.8)
     a1.set(xlabel="t (s)", ylabel="deepest mud along the gap (mm)", title=f"front (gap length {1e3 * L:.0f} mm)")
