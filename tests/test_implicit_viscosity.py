@@ -235,21 +235,25 @@ def test_shear_wave_decays_as_exp_minus_nu_k2_t_at_ten_times_the_explicit_limit(
 
 # ------------------------------------------------------------------------------------------------ Couette
 
+@pytest.mark.parametrize("column", [0, 2], ids=["in-plane", "swirl"])
 @pytest.mark.parametrize("rows", [8, 16])
-def test_plane_couette_flow_is_linear(rows):
-    """Fixed plate at y = 0, plate at y = H = rows l0 moving at U: the steady profile is u = U y/H. RMS <= 2 % U."""
+def test_plane_couette_flow_is_linear(rows, column):
+    """Fixed plate at y = 0, plate at y = H = rows l0 moving at U along x (column 0) or out of the plane as a 2.5D
+    section's swirl (column 2: one more velocity column of the same implicit step): the steady profile is
+    u = U y/H, RMS <= 2 % U; the walls keep their data and every other component stays exactly zero."""
     l0, nu, speed = 0.01, 1e-2, 0.3
     height = rows * l0
     pos, ptype, period, lists = channel(rows, l0)
-    vel = np.zeros_like(pos)
-    vel[(ptype != FLUID) & (pos[:, 1] > height / 2), 0] = speed
+    vel = np.zeros((len(pos), 3 if column == 2 else 2))
+    vel[(ptype != FLUID) & (pos[:, 1] > height / 2), column] = speed
     vel, change = march(pos, ptype, period, lists, vel, 0.5 * height**2 / nu, ImplicitViscosity(
         RheologyParams(nu=nu), tolerance=1e-12), steps=60)
     assert change < 1e-12
     fluid = ptype == FLUID
-    err = vel[fluid, 0] - speed * pos[fluid, 1] / height
+    err = vel[fluid, column] - speed * pos[fluid, 1] / height
     assert np.sqrt(np.mean(err**2)) <= 0.02 * speed
-    assert np.all(vel[ptype != FLUID, 0] == np.where(pos[ptype != FLUID, 1] > height / 2, speed, 0.0))
+    assert np.all(vel[ptype != FLUID, column] == np.where(pos[ptype != FLUID, 1] > height / 2, speed, 0.0))
+    assert np.all(np.delete(vel, column, axis=1) == 0.0)
 
 
 # ---------------------------------------------------------------------------------------- Bingham Poiseuille
@@ -402,24 +406,6 @@ def test_swirl_shear_rate_adds_the_out_of_plane_shear_exactly_on_a_lattice():
     np.testing.assert_allclose(got[inner], np.sqrt(a * a + gx * gx + gy * gy), rtol=1e-10)
     np.testing.assert_allclose(swirl_shear_rate(g, vel, 0.0 * swirl, ptype, ns, ni, re_grad, n0_grad),
                                shear_rate(g, vel, ptype, ns, ni, re_grad, n0_grad), rtol=0, atol=1e-12)
-
-
-@pytest.mark.parametrize("rows", [8, 16])
-def test_swirl_couette_flow_is_linear_and_leaves_the_plane_at_rest(rows):
-    """The swirl column diffuses as a velocity component: plate at y = H turning at U out of the plane, steady
-    w = U y / H to RMS <= 2 % U (the in-plane Couette test's bound); the in-plane velocity stays exactly zero."""
-    l0, nu, speed = 0.01, 1e-2, 0.3
-    height = rows * l0
-    pos, ptype, period, lists = channel(rows, l0)
-    vel = np.zeros((len(pos), 3))
-    vel[(ptype != FLUID) & (pos[:, 1] > height / 2), 2] = speed
-    vel, change = march(pos, ptype, period, lists, vel, 0.5 * height**2 / nu, ImplicitViscosity(
-        RheologyParams(nu=nu), tolerance=1e-12), steps=60)
-    assert change < 1e-12
-    fluid = ptype == FLUID
-    err = vel[fluid, 2] - speed * pos[fluid, 1] / height
-    assert np.sqrt(np.mean(err**2)) <= 0.02 * speed
-    assert np.all(vel[:, :2] == 0.0)
 
 
 def test_swirl_shear_yields_a_bingham_plug_that_gravity_alone_cannot_move():

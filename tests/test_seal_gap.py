@@ -80,9 +80,9 @@ def test_refused_settings_name_the_field():
         resolve("seal_gap", {"scene.dim": 3, "scene.slab_layers": 8})
     with pytest.raises(ConfigError, match="scene.swirl = true with scene.dim = 3"):
         resolve("seal_gap", {"scene.dim": 3, "scene.swirl": True})
-    with pytest.raises(ConfigError, match="scene.swirl = true with scene.labyrinth = 'grooves'"):
+    with pytest.raises(ConfigError, match="scene.labyrinth = 'grooves' with scene.swirl = true"):
         resolve("seal_gap", {"scene.swirl": True, "scene.labyrinth": "grooves"})
-    with pytest.raises(ConfigError, match="scene.swirl = true with scene.swirl_force = true"):
+    with pytest.raises(ConfigError, match="scene.swirl_force = true with scene.swirl = true"):
         resolve("seal_gap", {"scene.swirl": True, "scene.swirl_force": True})
     with pytest.raises(ConfigError, match="fluid.viscosity_scheme = 'explicit'.*allowed 'implicit'"):
         resolve("seal_gap", {"scene.swirl": True, "fluid.viscosity_scheme": "explicit", **NEWTONIAN})

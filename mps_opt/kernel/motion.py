@@ -34,6 +34,12 @@ def ramp_factor(t: float, ramp_time: float, ramp: str) -> tuple[float, float, fl
     return shape(x), ramp_time * integral(x), slope(x) / ramp_time
 
 
+def check_ramp(ramp: str) -> None:
+    """Refuse a ramp shape that RAMPS does not name."""
+    if ramp not in RAMPS:
+        raise ValueError(f"ramp = {ramp!r}: allowed one of {', '.join(RAMPS)}")
+
+
 @dataclass(frozen=True)
 class RigidMotion:
     """Rigid motion of the particles `index`: rotation at omega(t) = omega * s(t/ramp_time) (rad/s) about `axis`
@@ -50,8 +56,7 @@ class RigidMotion:
     ramp: str = "cosine"
 
     def __post_init__(self):
-        if self.ramp not in RAMPS:
-            raise ValueError(f"ramp = {self.ramp!r}: allowed one of {', '.join(RAMPS)}")
+        check_ramp(self.ramp)
 
     def angular_speed(self, t: float) -> float:
         """omega(t) in rad/s."""
@@ -159,8 +164,7 @@ class SlidingSurface:
     ramp: str = "cosine"
 
     def __post_init__(self):
-        if self.ramp not in RAMPS:
-            raise ValueError(f"ramp = {self.ramp!r}: allowed one of {', '.join(RAMPS)}")
+        check_ramp(self.ramp)
 
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """(positions, velocities) of the sliding particles at time t (s)."""
@@ -185,8 +189,7 @@ class SwirlSurface:
     ramp: str = "cosine"
 
     def __post_init__(self):
-        if self.ramp not in RAMPS:
-            raise ValueError(f"ramp = {self.ramp!r}: allowed one of {', '.join(RAMPS)}")
+        check_ramp(self.ramp)
 
     def at(self, t: float) -> float:
         """The walls' swirl (m/s) at time t (s)."""

@@ -173,12 +173,7 @@ class SealGapScene:
     def _check_slab(cfg) -> None:
         """The 3D slab's own limits (scenes.seal_slab): a plain gap, no stand-in swirl force, a long enough period."""
         p, k = cfg.scene, cfg.kernel
-        if p.labyrinth != "none":
-            raise ConfigError(f"scene.labyrinth = {p.labyrinth!r} with scene.dim = 3: the 3D slab is built for the "
-                              "plain gap only; allowed scene.labyrinth = 'none'")
-        if p.swirl_force:
-            raise ConfigError("scene.swirl_force = true with scene.dim = 3: the slab carries the swirl itself; "
-                              "allowed false")
+        _plain_gap_only(p, "scene.dim = 3")
         need = min_layers(max(k.re_number_density, k.re_gradient, k.re_laplacian) + k.skin)
         if p.slab_layers < need:
             raise ConfigError(f"scene.slab_layers = {p.slab_layers}: the periodic slab needs at least {need} l0 "
@@ -192,12 +187,7 @@ class SealGapScene:
         if p.dim != 2:
             raise ConfigError("scene.swirl = true with scene.dim = 3: the slab carries the swirl itself; allowed "
                               "scene.swirl = false in 3D")
-        if p.labyrinth != "none":
-            raise ConfigError(f"scene.swirl = true with scene.labyrinth = {p.labyrinth!r}: the turning walls are "
-                              "found for the plain gap only; allowed scene.labyrinth = 'none'")
-        if p.swirl_force:
-            raise ConfigError("scene.swirl = true with scene.swirl_force = true: the stand-in force assumes a swirl "
-                              "the section now carries; allowed one of them")
+        _plain_gap_only(p, "scene.swirl = true")
         if cfg.fluid.viscosity_scheme != "implicit":
             raise ConfigError(f"scene.swirl = true with fluid.viscosity_scheme = {cfg.fluid.viscosity_scheme!r}: the "
                               "swirl is diffused by the implicit viscous step; allowed 'implicit'")
@@ -268,6 +258,16 @@ class SealGapScene:
             scene = slab_scene(scene, cfg, lay, l0, p.omega * p.gap_radius,
                                (re, lattice_constants(cfg.kernel.re_number_density, 3, l0).n0))
         return scene
+
+
+def _plain_gap_only(p, model: str) -> None:
+    """The limits the slab and the 2.5D section share: the roller's turning faces are found for the plain gap only,
+    and the stand-in swirl force is for a model that does not carry the swirl."""
+    if p.labyrinth != "none":
+        raise ConfigError(f"scene.labyrinth = {p.labyrinth!r} with {model}: the turning faces are found for the "
+                          "plain gap only; allowed scene.labyrinth = 'none'")
+    if p.swirl_force:
+        raise ConfigError(f"scene.swirl_force = true with {model}: the model carries the swirl itself; allowed false")
 
 
 def _as_section(cfg):

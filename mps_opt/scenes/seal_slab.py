@@ -52,19 +52,14 @@ def extrude(pos2: np.ndarray, layers: int, l0: float) -> np.ndarray:
 
 
 @dataclass
-class SlabSampler:
-    """The section's sampler fed from the slab (module docstring): positions and velocities projected to (x, z),
-    3D number-density volumes per unit depth; `swirl` gives the gap mud's circumferential speed over U."""
+class GapSwirlSampler:
+    """A section sampler plus `swirl_ratio`, the gap mud's mean circumferential speed over U (plane Couette: 0.5),
+    averaged over the section's measuring window; subclasses say where the swirl comes from (`record_swirl`)."""
 
     inner: object
-    re: float
-    n0: float
-    l0: float
-    depth: float
-    period: np.ndarray
     rim_speed: float
     gap: tuple
-    """(x0, x1, z0, z1) of the gap (m): where the swirl ratio is measured."""
+    """(x0, x1, lo, hi) of the gap (m): x along the axis, lo..hi across the gap (y of the section, z of the slab)."""
     window_start: float
     """s: start of the measuring window (the section sampler's)."""
 
@@ -76,14 +71,12 @@ class SlabSampler:
             raise AttributeError(name)
         return getattr(self.inner, name)
 
-    def sample(self, t, pos, vel, p, dirichlet, fluid):
-        vol = particle_volumes(number_density_all(pos, self.re, self.period), fluid, self.n0, self.l0, 3) / self.depth
-        x0, x1, z0, z1 = self.gap
-        inside = fluid & (pos[:, 0] >= x0) & (pos[:, 0] <= x1) & (pos[:, 2] >= z0) & (pos[:, 2] <= z1)
-        self.swirl.append(float(vel[inside, 1].mean()) / self.rim_speed if inside.any() and self.rim_speed > 0
-                          else float("nan"))
-        self.inner.sample(t, np.ascontiguousarray(pos[:, [0, 2]]), np.ascontiguousarray(vel[:, [0, 2]]), p,
-                          dirichlet, fluid, volumes=vol)
+    def record_swirl(self, pos, fluid, swirl, across: int) -> None:
+        """Append the mean of `swirl` (m/s) over the fluid in the gap (axis `across` of pos across it) over U."""
+        x0, x1, lo, hi = self.gap
+        inside = fluid & (pos[:, 0] >= x0) & (pos[:, 0] <= x1) & (pos[:, across] >= lo) & (pos[:, across] <= hi)
+        ok = swirl is not None and inside.any() and self.rim_speed > 0.0
+        self.swirl.append(float(swirl[inside].mean()) / self.rim_speed if ok else float("nan"))
 
     def finish(self, steps):
         metrics, series = self.inner.finish(steps)
@@ -93,6 +86,24 @@ class SlabSampler:
         metrics["swirl_ratio"] = float(np.nanmean(s[w])) if w.any() and np.isfinite(s[w]).any() else float("nan")
         series["swirl_ratio"] = s
         return metrics, series
+
+
+@dataclass
+class SlabSampler(GapSwirlSampler):
+    """The section's sampler fed from the slab (module docstring): positions and velocities projected to (x, z),
+    3D number-density volumes per unit depth; the swirl is the velocity along the circumference (y)."""
+
+    re: float = 0.0
+    n0: float = 0.0
+    l0: float = 0.0
+    depth: float = 0.0
+    period: np.ndarray | None = None
+
+    def sample(self, t, pos, vel, p, dirichlet, fluid):
+        vol = particle_volumes(number_density_all(pos, self.re, self.period), fluid, self.n0, self.l0, 3) / self.depth
+        self.record_swirl(pos, fluid, vel[:, 1], across=2)
+        self.inner.sample(t, np.ascontiguousarray(pos[:, [0, 2]]), np.ascontiguousarray(vel[:, [0, 2]]), p,
+                          dirichlet, fluid, volumes=vol)
 
 
 def _window_start(sampler) -> float:

@@ -10,48 +10,20 @@ what the 3D slab drops (the curvature and with it the centrifugal force, 3 % of 
 any flow that varies along the circumference. Checked against the slab at one design point in docs/seal.md."""
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 
 from ..kernel.motion import SwirlSurface
-from .seal_slab import SPIN_UP, _window_start, roller_mask
+from .seal_slab import SPIN_UP, GapSwirlSampler, _window_start, roller_mask
 
 
-@dataclass
-class SwirlSectionSampler:
-    """The section's sampler plus `swirl_ratio`: the gap mud's mean swirl over U (plane Couette flow: 0.5), as the
-    slab's (scenes.seal_slab.SlabSampler)."""
-
-    inner: object
-    rim_speed: float
-    gap: tuple
-    """(x0, x1, y0, y1) of the gap (m): where the swirl ratio is measured."""
-    window_start: float
-
-    def __post_init__(self):
-        self.swirl: list[float] = []
-
-    def __getattr__(self, name):  # rows, zone_rows, profiles of the section's sampler
-        if name == "inner":
-            raise AttributeError(name)
-        return getattr(self.inner, name)
+class SwirlSectionSampler(GapSwirlSampler):
+    """The section's sampler plus the swirl ratio of the 2.5D section's carried swirl (the run passes `swirl=`)."""
 
     def sample(self, t, pos, vel, p, dirichlet, fluid, swirl=None):
-        x0, x1, y0, y1 = self.gap
-        inside = fluid & (pos[:, 0] >= x0) & (pos[:, 0] <= x1) & (pos[:, 1] >= y0) & (pos[:, 1] <= y1)
-        ok = swirl is not None and inside.any() and self.rim_speed > 0.0
-        self.swirl.append(float(swirl[inside].mean()) / self.rim_speed if ok else float("nan"))
+        self.record_swirl(pos, fluid, swirl, across=1)
         self.inner.sample(t, pos, vel, p, dirichlet, fluid)
-
-    def finish(self, steps):
-        metrics, series = self.inner.finish(steps)
-        s = np.asarray(self.swirl)
-        t = np.array([r[0] for r in self.inner.rows], dtype=float)
-        w = t >= self.window_start - 1e-12
-        metrics["swirl_ratio"] = float(np.nanmean(s[w])) if w.any() and np.isfinite(s[w]).any() else float("nan")
-        series["swirl_ratio"] = s
-        return metrics, series
 
 
 def swirl_section(section, layout, rim_speed: float):
