@@ -361,12 +361,13 @@ def test_swirl_is_passive_for_a_newtonian_mud_and_the_roller_drives_it(tmp_path)
 
 
 def test_the_swirl_lets_a_bingham_mud_in_that_the_static_section_holds_out():
-    """tau_y = 12.5 Pa, w = 3 mm at 11 rad/s: Bn = tau_y w / (mu_p U) = 0.75 < 1, so the swirl's shear alone yields
-    the mud in the gap (the 3D slab shows it, docs/seal.md). The plain section stops the front inside the gap and
-    the cavity stays dry; the 2.5D section lets the mud through to the cavity within the same 0.1 s."""
+    """tau_y = 12.5 Pa, w = 3 mm (S = 2: held by the static criterion) at 11 rad/s: the swirl's shear stress is
+    uniform across the thin gap (plane Couette), so once the roller turns it is at least tau_y everywhere in the gap
+    and no plug can hold the head (the 3D slab shows it, docs/seal.md). The plain section stops the front inside
+    the gap and the cavity stays dry; the 2.5D section lets the mud through to the cavity within the same 0.1 s."""
     over = {"scene.dh": 0.25, "run.end_time": 0.1, "fluid.yield_stress": 12.5, "scene.stop_when_steady": False}
     plain, turning = run(over), run({**over, "scene.swirl": True})
-    assert plain.info["bingham"] < 1.0
+    assert plain.info["static_ratio"] > 1.0
     L = plain.info["gap_length_m"]
     assert plain.metrics["front_depth_final"] < L - plain.info["l0"]
     assert plain.metrics["cavity_inlet_crossed_volume"] == 0.0

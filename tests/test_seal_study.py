@@ -56,7 +56,7 @@ def test_quick_study_lets_newtonian_mud_in_and_holds_mud_below_the_static_criter
     * the 5 Pa mud (S = 5.1) enters too (at least 10 particle volumes), less than the Newtonian mud: it flows
       slower and stops once the level difference falls to 2 tau_y L / (rho g w) = 3.9 mm, where the plug's wall
       stress holds it; its replicate from a jittered start lands within 5 particle volumes of it (measured: 1);
-    * the 5 Pa mud with the roller turning (2.5D section, Bn 0.3 < 1) is yielded by the swirl all along the gap, so
+    * the 5 Pa mud with the roller turning (2.5D section) is yielded by the swirl all along the gap, so
       no plug holds the head: by 0.4 s its bath and cavity levels differ by less than the standing mud's stop,
       2 tau_y L / (rho g w), and more has entered than with the roller standing (measured 73 against 11 mm^2);
     * every run keeps its volume within 2 %; the report writes its table and both figures, judges the mud's and the
@@ -96,7 +96,7 @@ def test_quick_study_lets_newtonian_mud_in_and_holds_mud_below_the_static_criter
     tm, ti = turning["metrics"], turning["info"]
     fl = turning["config"]["fluid"]
     stop_head = 2.0 * fl["yield_stress"] * L / (fl["rho"] * fl["gravity"] * w)  # 3.9 mm
-    assert ti["bingham"] < 1.0 and 0.0 < tm["swirl_ratio"] < 1.0
+    assert 0.0 < tm["swirl_ratio"] < 1.0
     assert tm["bath_level_m"] - tm["cavity_level_m"] < stop_head
     assert tm["ingress_volume"] > mud5["metrics"]["ingress_volume"] + 5 * l0**2
 

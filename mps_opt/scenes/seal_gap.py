@@ -13,7 +13,8 @@ What rotation means here: the roller turns about the x axis, out of this plane, 
 plane is zero; the swirl of the mud in the gap is not represented. It enters the model only through the optional
 centrifugal body force of that swirl (scene.swirl_force) and through the numbers reported in the record's info
 (case()): rim speed, Reynolds and Froude numbers, and the Bingham number Bn = tau_y w / (mu_p U), which tells
-whether the swirl's shear alone would yield the mud in the gap (Bn < 1), a mechanism this section cannot show.
+the apparent viscosity mu_p (1 + Bn) of a mud the swirl has yielded, a mechanism this section cannot show
+(scene.swirl = true carries it: scenes.seal_swirl).
 
 scene.dim = 3 is the check of that section: the same section extruded into a slab periodic along the circumference,
 the roller's surfaces sliding at the rim speed (scenes.seal_slab), so the swirl and its shear are carried. Metrics: the file's zones (entrance and cavity_inlet

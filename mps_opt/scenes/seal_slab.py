@@ -7,7 +7,7 @@ wall particles (every wall and dummy particle below the gap's floor on the cavit
 floor, the roller's end face under the gap, the cavity's floor) keep their positions and slide at U = omega R_gap
 along y (kernel.motion.SlidingSurface), so the mud in the gap is sheared by the swirl as in the machine; the collar,
 the bath's walls and the cavity's far wall stand. What the slab keeps that the section drops: the swirl and its
-shear (the Bingham mud's yielding at Bn < 1). What it still drops: the annulus' curvature and so the centrifugal
+shear (which yields a Bingham mud across the whole thin gap at any speed: its stress is uniform there). What it still drops: the annulus' curvature and so the centrifugal
 force of the swirl (3 % of the head at the default design, docs/seal.md), the rest of the circumference (the slab
 is the lowest point's section, the worst), and any flow longer than the slab along the circumference.
 
