@@ -93,7 +93,7 @@ def test_quick_study_lets_newtonian_mud_in_and_holds_mud_below_the_static_criter
     assert 10 * l0**2 <= mud5["metrics"]["ingress_volume"] < m["ingress_volume"]
     assert abs(rep["metrics"]["ingress_volume"] - mud5["metrics"]["ingress_volume"]) <= 5 * l0**2
     assert set(newt["profiles"]["ingress"]) == {"t", "entrance_crossed", "cavity_inlet_crossed", "front_depth"}
-    tm, ti = turning["metrics"], turning["info"]
+    tm = turning["metrics"]
     fl = turning["config"]["fluid"]
     stop_head = 2.0 * fl["yield_stress"] * L / (fl["rho"] * fl["gravity"] * w)  # 3.9 mm
     assert 0.0 < tm["swirl_ratio"] < 1.0
