@@ -298,7 +298,7 @@ def test_slab_at_rest_measures_what_the_section_measures():
     volume conserved within 2 %."""
     over = {"scene.dh": 0.25, "scene.omega": 0.0, "run.end_time": 0.06, **NEWTONIAN}
     r2 = run(over)
-    r3 = run({**over, "scene.dim": 3})
+    r3 = run({**over, "scene.dim": 3, "run.threads": 2})  # 15 k particles: the suite's costliest run, on both cores
     m2, m3 = r2.metrics, r3.metrics
     assert m2["entrance_crossed_volume"] > 0.0
     assert m3["entrance_crossed_volume"] == pytest.approx(m2["entrance_crossed_volume"], rel=0.05)
