@@ -189,9 +189,13 @@ def simulate(cfg: Config, out_dir: str | os.PathLike | None = None) -> RunResult
     lost = spilled = 0
     step_t, step_umax = [0.0], [float(np.sqrt((scene.vel[fluid] ** 2).sum(axis=1)).max()) if n_fluid else 0.0]
     lost_series, spilled_series = [0], [0]
-    swirl_kw = (lambda st: {"swirl": st.swirl}) if scene.swirl is not None else (lambda st: {})
-    scene.sampler.sample(0.0, state.pos, state.vel, state.p, state.dirichlet, state.ptype == FLUID,
-                         **swirl_kw(state))
+
+    def sample(st):
+        """Feed the scene's sampler st (and a 2.5D section's swirl)."""
+        extra = {"swirl": st.swirl} if scene.swirl is not None else {}
+        scene.sampler.sample(st.t, st.pos, st.vel, st.p, st.dirichlet, st.ptype == FLUID, **extra)
+
+    sample(state)
     next_sample += scene.sample_interval
     if writer:
         writer.snapshot(state)
@@ -219,8 +223,7 @@ def simulate(cfg: Config, out_dir: str | os.PathLike | None = None) -> RunResult
                 diverged_at = {"step": state.step, "time_s": state.t}
                 break
             if state.t >= next_sample - 1e-12:
-                scene.sampler.sample(state.t, state.pos, state.vel, state.p, state.dirichlet, state.ptype == FLUID,
-                                     **swirl_kw(state))
+                sample(state)
                 lost_series.append(lost)
                 spilled_series.append(spilled)
                 next_sample += scene.sample_interval

@@ -390,7 +390,7 @@ def test_swirl_shear_rate_adds_the_out_of_plane_shear_exactly_on_a_lattice():
     """u_x = A y in the plane and w = G x + H y out of it: D_xy = A/2, D_xz = G/2, D_yz = H/2 and nothing else, so
     2 D:D = A^2 + G^2 + H^2; the corrected gradient is exact for linear fields, so every particle with a full
     stencil gets it to rounding. With w = 0 it is the plain shear rate."""
-    from mps_opt.kernel.shear_rate import shear_rate, swirl_shear_rate
+    from mps_opt.kernel.shear_rate import shear_rate
 
     l0 = 0.01
     g = (np.stack(np.meshgrid(np.arange(12), np.arange(12), indexing="ij"), -1).reshape(-1, 2) + 0.5) * l0
@@ -401,10 +401,10 @@ def test_swirl_shear_rate_adds_the_out_of_plane_shear_exactly_on_a_lattice():
     vel[:, 0] = a * g[:, 1]
     swirl = gx * g[:, 0] + gy * g[:, 1]
     _, _, re_grad, n0_grad = operators(l0)
-    got = swirl_shear_rate(g, vel, swirl, ptype, ns, ni, re_grad, n0_grad)
+    got = shear_rate(g, np.column_stack((vel, swirl)), ptype, ns, ni, re_grad, n0_grad)
     inner = np.all((g > 3 * l0) & (g < 9 * l0), axis=1)
     np.testing.assert_allclose(got[inner], np.sqrt(a * a + gx * gx + gy * gy), rtol=1e-10)
-    np.testing.assert_allclose(swirl_shear_rate(g, vel, 0.0 * swirl, ptype, ns, ni, re_grad, n0_grad),
+    np.testing.assert_allclose(shear_rate(g, np.column_stack((vel, 0.0 * swirl)), ptype, ns, ni, re_grad, n0_grad),
                                shear_rate(g, vel, ptype, ns, ni, re_grad, n0_grad), rtol=0, atol=1e-12)
 
 

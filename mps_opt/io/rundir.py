@@ -52,7 +52,7 @@ class RunWriter:
         n_star = state.n_star if state.n_star is not None else state.n_prev
         fields = {"velocity": state.vel, "pressure": state.p, "type": state.ptype.astype(np.int8),
                   "number_density": n_star, "free_surface": state.dirichlet, **self.constant_fields}
-        if getattr(state, "swirl", None) is not None:
+        if state.swirl is not None:
             fields["swirl"] = state.swirl  # a 2.5D section's circumferential velocity (m/s)
         if self._try(name, write_vtu, self.dir / name, wrapped(state.pos, self.period), fields):
             self.entries.append((float(state.t), name))

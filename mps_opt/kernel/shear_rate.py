@@ -48,9 +48,11 @@ def _gradient_row(m, ax, ay, az, dim, n0):
 
 @nb.njit(cache=True, parallel=True)
 def velocity_gradient(pos, vel, ptype, ns, ni, re, n0, period):
-    """∇u of every fluid particle as (N, dim, dim), G[i, k, l] = ∂u_k/∂x_l (1/s); zero for the others."""
+    """∇u of every fluid particle as (N, ncomp, dim), G[i, k, l] = ∂u_k/∂x_l (1/s); zero for the others. vel has
+    ncomp = dim columns, or 3 in 2D: the third is a 2.5D section's swirl w, normal to the plane."""
     n, dim = pos.shape
-    out = np.zeros((n, dim, dim))
+    ncomp = vel.shape[1]
+    out = np.zeros((n, ncomp, dim))
     re2 = re * re
     for i in nb.prange(n):
         if ptype[i] != FLUID:
@@ -82,7 +84,7 @@ def velocity_gradient(pos, vel, ptype, ns, ni, re, n0, period):
         g = _gradient_row(mom, a10, a11, a12, dim, n0)
         for c in range(dim):
             out[i, 1, c] = g[c]
-        if dim == 3:
+        if ncomp == 3:
             g = _gradient_row(mom, a20, a21, a22, dim, n0)
             for c in range(dim):
                 out[i, 2, c] = g[c]
@@ -91,18 +93,22 @@ def velocity_gradient(pos, vel, ptype, ns, ni, re, n0, period):
 
 @nb.njit(cache=True, parallel=True)
 def shear_rate_of_gradient(grad):
-    """γ̇ = sqrt(2 D:D), D = (G + Gᵀ)/2, per particle from (N, dim, dim) velocity gradients (1/s).
+    """γ̇ = sqrt(2 D:D), D = (G + Gᵀ)/2, per particle from (N, ncomp, dim) velocity gradients (1/s).
 
     Simple shear u_x = γ y gives γ̇ = |γ|; this is the second invariant the rheology laws are written in
     (Papanastasiou 1987). The trace is kept: for the nearly incompressible MPS flow it is small, and the
-    laws are stated for incompressible fluids."""
-    n, dim = grad.shape[0], grad.shape[1]
+    laws are stated for incompressible fluids. A 2.5D section's gradient (ncomp = 3 > dim = 2) is the 3 x 3 one
+    whose derivatives normal to the plane are zero (w is the same all round), so 2 D:D gains |∇w|²; its
+    curvature term (−w/r of r ∂(w/r)/∂r) is dropped: the section is a thin gap, w/r ≪ |∇w|."""
+    n, ncomp, dim = grad.shape
     out = np.empty(n)
     for i in nb.prange(n):
         s = 0.0
-        for k in range(dim):
-            for l in range(dim):
-                d = 0.5 * (grad[i, k, l] + grad[i, l, k])
+        for k in range(ncomp):
+            for l in range(ncomp):
+                gkl = grad[i, k, l] if l < dim else 0.0
+                glk = grad[i, l, k] if k < dim else 0.0
+                d = 0.5 * (gkl + glk)
                 s += d * d
         out[i] = np.sqrt(2.0 * s)
     return out
@@ -110,32 +116,9 @@ def shear_rate_of_gradient(grad):
 
 def shear_rate(pos, vel, ptype, ns, ni, re, n0, period=None) -> np.ndarray:
     """γ̇ (1/s) of every fluid particle (0 for walls and dummies): `velocity_gradient` with radius re (m) and
-    the lattice n0 of that radius (fallback d/n0), then `shear_rate_of_gradient`."""
+    the lattice n0 of that radius (fallback d/n0), then `shear_rate_of_gradient`; vel (N, ncomp) as there."""
     if period is None:
         period = no_period(pos.shape[1])
     period = np.ascontiguousarray(period, dtype=np.float64)
     return shear_rate_of_gradient(velocity_gradient(pos, vel, ptype, ns, ni, re, n0, period))
 
-
-@nb.njit(cache=True, parallel=True)
-def _add_swirl_shear(gamma, grad_w):
-    """sqrt(γ̇² + |∇w|²) per particle, in place of gamma (1/s)."""
-    for i in nb.prange(gamma.shape[0]):
-        s = gamma[i] * gamma[i]
-        for c in range(grad_w.shape[1]):
-            s += grad_w[i, 0, c] * grad_w[i, 0, c]
-        gamma[i] = np.sqrt(s)
-    return gamma
-
-
-def swirl_shear_rate(pos, vel, swirl, ptype, ns, ni, re, n0, period=None) -> np.ndarray:
-    """γ̇ (1/s) of a 2.5D section (in-plane velocity `vel`, swirl w normal to the plane, both m/s): 2 D:D of the
-    full rate of strain is the in-plane part plus 2 · 2 (∂w/∂x_l / 2)² = |∇w|², since w does not vary normal to
-    the plane. The curvature term (−w/r of r ∂(w/r)/∂r) is dropped: the section is a thin gap, w/r ≪ |∇w|."""
-    if period is None:
-        period = no_period(pos.shape[1])
-    period = np.ascontiguousarray(period, dtype=np.float64)
-    gamma = shear_rate(pos, vel, ptype, ns, ni, re, n0, period)
-    w = np.zeros_like(pos)
-    w[:, 0] = swirl
-    return _add_swirl_shear(gamma, velocity_gradient(pos, w, ptype, ns, ni, re, n0, period))

@@ -39,7 +39,7 @@ import numpy as np
 from .particles import FLUID
 from .pressure_poisson import PoissonSystem
 from .rheology import RheologyParams
-from .shear_rate import no_period, periodic_offset, shear_rate, swirl_shear_rate
+from .shear_rate import no_period, periodic_offset, shear_rate
 from .solvers import _dot, factor_preconditioner, pcg_iterate
 
 VISCOUS_PRECONDITIONERS = {"ic0": 1, "sgs": 2, "jacobi": 0}
@@ -113,7 +113,7 @@ def _row_counts(pos, uid, rows, ns, ni, re, period):
 @nb.njit(cache=True, parallel=True)
 def _fill(pos, vel, uid, rows, ns, ni, re, coef, nu, period, indptr, indices, data, diag, r0):
     """Rows of A = I − coef L_ν (coef = Δt 2d/(λ n0)) and r0 = coef L_ν vel at vel (Dirichlet data included),
-    for every column of vel (the dim velocity components, plus the swirl of a 2.5D section).
+    for every column of vel (the dim velocity components, plus the swirl of a 2.5D section: at most 3 columns).
 
     Columns come out sorted (neighbour rows are sorted by particle id and rows number the fluid in id order),
     as the IC(0) factorisation needs; the diagonal is put in its sorted place."""
@@ -125,6 +125,9 @@ def _fill(pos, vel, uid, rows, ns, ni, re, coef, nu, period, indptr, indices, da
         out = indptr[r]
         diag_slot = -1
         dsum = 0.0
+        bx = by = bz = 0.0
+        ux, uy = vel[i, 0], vel[i, 1]
+        uz = vel[i, 2] if ncomp == 3 else 0.0
         for q in range(ns[i], ns[i + 1]):
             j = ni[q]
             d2 = periodic_offset(pos, i, j, period)[3]
@@ -134,8 +137,10 @@ def _fill(pos, vel, uid, rows, ns, ni, re, coef, nu, period, indptr, indices, da
             cj = uid[j]
             a = coef * w * (pair_viscosity(nu[i], nu[j]) if cj >= 0 else nu[i])
             dsum += a
-            for c in range(ncomp):
-                r0[r, c] += a * (vel[j, c] - vel[i, c])
+            bx += a * (vel[j, 0] - ux)
+            by += a * (vel[j, 1] - uy)
+            if ncomp == 3:
+                bz += a * (vel[j, 2] - uz)
             if cj < 0:
                 continue
             if diag_slot < 0 and cj > r:
@@ -151,13 +156,17 @@ def _fill(pos, vel, uid, rows, ns, ni, re, coef, nu, period, indptr, indices, da
         d = 1.0 + dsum
         data[diag_slot] = d
         diag[r] = d
+        r0[r, 0] = bx
+        r0[r, 1] = by
+        if ncomp == 3:
+            r0[r, 2] = bz
 
 
 def assemble_viscous(pos, vel, ptype, ns, ni, re, coef, nu, period=None):
     """(A, r0): A = I − coef L_ν over the fluid particles as a PoissonSystem (SPD CSR, `unknowns` = fluid ids)
-    and r0 (m, ncomp) = coef L_ν vel, the explicit viscous update of every column of `vel` (N, ncomp; m/s),
-    whose non-fluid rows are the walls' and dummies' prescribed values. coef = Δt 2d/(λ n0) of radius re (s/m²); nu: ν per particle
-    (m²/s, only fluid entries are read); period as in `kernel.shear_rate`."""
+    and r0 (m, ncomp) = coef L_ν vel, the explicit viscous update of every column of `vel` (N, ncomp ≤ 3; m/s),
+    whose non-fluid rows are the walls' and dummies' prescribed values. coef = Δt 2d/(λ n0) of radius re (s/m²);
+    nu: ν per particle (m²/s, only fluid entries are read); period as in `kernel.shear_rate`."""
     period = no_period(pos.shape[1]) if period is None else np.ascontiguousarray(period, dtype=np.float64)
     nu = np.ascontiguousarray(nu, dtype=np.float64)
     uid, rows = fluid_ids(ptype)
@@ -216,16 +225,11 @@ def solve_viscous(system: PoissonSystem, r0: np.ndarray, tolerance: float, max_i
 def particle_viscosity(pos, vel, ptype, ns, ni, re_grad, n0_grad, rheology: RheologyParams,
                        period=None) -> np.ndarray:
     """ν_i (m²/s) of every particle from the rheology at the shear rate of `vel` (the Picard lag: pass u^k);
-    a constant array for the Newtonian model (no shear rate computed). A column of `vel` beyond the dim
-    in-plane ones is a 2.5D section's swirl w (kernel.shear_rate.swirl_shear_rate: γ̇² + |∇w|²)."""
+    a constant array for the Newtonian model (no shear rate computed). A third column of `vel` in 2D is a 2.5D
+    section's swirl w, whose shear the rate of strain includes (kernel.shear_rate: γ̇² + |∇w|²)."""
     if not rheology.model.uses_shear_rate:
         return np.full(pos.shape[0], rheology.nu)
-    dim = pos.shape[1]
-    if vel.shape[1] > dim:
-        gamma = swirl_shear_rate(pos, vel[:, :dim], vel[:, dim], ptype, ns, ni, re_grad, n0_grad, period)
-    else:
-        gamma = shear_rate(pos, vel, ptype, ns, ni, re_grad, n0_grad, period)
-    return rheology.kinematic_viscosity(gamma)
+    return rheology.kinematic_viscosity(shear_rate(pos, vel, ptype, ns, ni, re_grad, n0_grad, period))
 
 
 def implicit_viscous_step(pos, vel, vel_tilde, ptype, ns, ni, re_lap, lap_coef, re_grad, n0_grad, dt,

@@ -1,26 +1,25 @@
 """The `seal_gap` scene: muddy water entering the seal gap of a crawler's lower roller (docs/seal.md).
 
-The screening model is the 2D meridional section (x along the roller axis, y up = radially inward at the seal's
-lowest point) of the gap between the static collar and the turning roller: a bath of mud outside, the gap of
-width w and length L, an empty, vented bearing cavity inside. Geometry, mud and zones are data:
-`mps_opt/data/scenes/seal_gap_2d.toml` is the default design; this scene reads it and re-lays the gap (width,
-length, labyrinth of steps or grooves, scenes.seal_geometry) and the bath level from its parameters. The mud is
-the fluid section (fluid.rho, fluid.nu = mu_p / rho, fluid.yield_stress of the regularised Bingham law with the
-implicit viscous step; defaults from the file); scene.static_ratio sets the yield stress from the static
-criterion instead.
+The screening model is the 2D meridional section (x along the roller axis, y up = radially inward at the seal's lowest
+point) of the gap between the static collar and the turning roller: a bath of mud outside, the gap of width w and length
+L, an empty, vented bearing cavity inside. Geometry, mud and zones are data: `mps_opt/data/scenes/seal_gap_2d.toml` is
+the default design; this scene reads it and re-lays the gap (width, length, labyrinth of steps or grooves,
+scenes.seal_geometry) and the bath level from its parameters. The mud is the fluid section (fluid.rho, fluid.nu = mu_p /
+rho, fluid.yield_stress of the regularised Bingham law with the implicit viscous step; defaults from the file);
+scene.static_ratio sets the yield stress from the static criterion instead.
 
-What rotation means here: the roller turns about the x axis, out of this plane, so its wall velocity in the
-plane is zero; the swirl of the mud in the gap is not represented. It enters the model only through the optional
-centrifugal body force of that swirl (scene.swirl_force) and through the numbers reported in the record's info
-(case()): rim speed, Reynolds and Froude numbers, and the Bingham number Bn = tau_y w / (mu_p U), which tells
-the apparent viscosity mu_p (1 + Bn) of a mud the swirl has yielded, a mechanism this section cannot show
-(scene.swirl = true carries it: scenes.seal_swirl).
+What rotation means here: the roller turns about the x axis, out of this plane, so its wall velocity in the plane is
+zero; the swirl of the mud in the gap is not represented. It enters the model only through the optional centrifugal body
+force of that swirl (scene.swirl_force) and through the numbers reported in the record's info (case()): rim speed,
+Reynolds and Froude numbers, and the Bingham number Bn = tau_y w / (mu_p U), which tells the apparent viscosity
+mu_p (1 + Bn) of a mud the swirl has yielded, a mechanism this section cannot show (scene.swirl = true carries it:
+scenes.seal_swirl).
 
-scene.dim = 3 is the check of that section: the same section extruded into a slab periodic along the circumference,
-the roller's surfaces sliding at the rim speed (scenes.seal_slab), so the swirl and its shear are carried. Metrics: the file's zones (entrance and cavity_inlet
-flux, front penetration, cavity volume, bath and cavity levels) and the steady-state ingress metrics of
-scenes.ingress_metrics; each snapshot carries every particle's start_position and start_region (0 bath, 1 gap,
-2 cavity, -1 wall)."""
+scene.dim = 3 is the check of that section: the same section extruded into a slab periodic along the circumference, the
+roller's surfaces sliding at the rim speed (scenes.seal_slab), so the swirl and its shear are carried. Metrics: the
+file's zones (entrance and cavity_inlet flux, front penetration, cavity volume, bath and cavity levels) and the
+steady-state ingress metrics of scenes.ingress_metrics; each snapshot carries every particle's start_position and
+start_region (0 bath, 1 gap, 2 cavity, -1 wall)."""
 from __future__ import annotations
 
 import dataclasses

@@ -1,15 +1,16 @@
 """The seal gap's 3D check (`seal_gap` with scene.dim = 3): the 2D meridional section extruded into a slab that is
 periodic along the circumference, with the roller's surfaces sliding along it at the rim speed (docs/seal.md).
 
-The gap is a thin annulus (w / R = 0.04 at the default design), so a short arc of it, unrolled, is a slab: x along
-the roller axis (as in the section), y along the circumference (periodic, `slab_layers` l0 long), z up. The roller's
-wall particles (every wall and dummy particle below the gap's floor on the cavity side of the bath wall: the gap's
-floor, the roller's end face under the gap, the cavity's floor) keep their positions and slide at U = omega R_gap
-along y (kernel.motion.SlidingSurface), so the mud in the gap is sheared by the swirl as in the machine; the collar,
-the bath's walls and the cavity's far wall stand. What the slab keeps that the section drops: the swirl and its
-shear (which yields a Bingham mud across the whole thin gap at any speed: its stress is uniform there). What it still drops: the annulus' curvature and so the centrifugal
-force of the swirl (3 % of the head at the default design, docs/seal.md), the rest of the circumference (the slab
-is the lowest point's section, the worst), and any flow longer than the slab along the circumference.
+The gap is a thin annulus (w / R = 0.04 at the default design), so a short arc of it, unrolled, is a slab: x along the
+roller axis (as in the section), y along the circumference (periodic, `slab_layers` l0 long), z up. The roller's wall
+particles (every wall and dummy particle below the gap's floor on the cavity side of the bath wall: the gap's floor, the
+roller's end face under the gap, the cavity's floor) keep their positions and slide at U = omega R_gap along y
+(kernel.motion.SlidingSurface), so the mud in the gap is sheared by the swirl as in the machine; the collar, the bath's
+walls and the cavity's far wall stand. What the slab keeps that the section drops: the swirl and its shear (which yields
+a Bingham mud across the whole thin gap at any speed: its stress is uniform there). What it still drops: the annulus'
+curvature and so the centrifugal force of the swirl (3 % of the head at the default design, docs/seal.md), the rest of
+the circumference (the slab is the lowest point's section, the worst), and any flow longer than the slab along the
+circumference.
 
 Metrics are the section's: the same zones measured on the particles' (x, z) positions with each particle's 3D
 number-density volume divided by the slab depth (m^2 per metre of circumference), so every number reads as the 2D

@@ -2,14 +2,14 @@
 mud's circumferential velocity w, the swirl the turning roller drags along (docs/seal.md).
 
 Where the gap is a thin annulus (w / R = 0.04 at the default design) and the flow is the same all round the
-circumference, w is a scalar on the section's particles: moved with them, diffused by the implicit viscous step with
-the section's matrix (the roller's wall particles, scenes.seal_slab.roller_mask, hold w = omega R after a cosine
-spin-up, the collar and the housing w = 0), and its shear |grad w| added to the in-plane shear rate the rheology sees,
-so a Bingham mud in the gap is yielded by the swirl (at any speed: the swirl's shear stress is uniform across a thin gap,
-so it is at least tau_y everywhere once the roller turns; Bn = tau_y w / (mu_p U) sets the apparent viscosity
-mu_p (1 + Bn)) (kernel.viscosity, kernel.shear_rate.swirl_shear_rate). It drops
-what the 3D slab drops (the curvature and with it the centrifugal force, 3 % of the head here) and, beyond the slab,
-any flow that varies along the circumference. Checked against the slab at one design point in docs/seal.md."""
+circumference, w is a scalar on the section's particles: moved with them, diffused by the implicit viscous step with the
+section's matrix (the roller's wall particles, scenes.seal_slab.roller_mask, hold w = omega R after a cosine spin-up,
+the collar and the housing w = 0), and its shear |grad w| added to the in-plane shear rate the rheology sees
+(kernel.viscosity, kernel.shear_rate), so a Bingham mud in the gap is yielded by the swirl at any speed: the swirl's
+shear stress is uniform across a thin gap, so it is at least tau_y everywhere once the roller turns, and
+Bn = tau_y w / (mu_p U) sets the apparent viscosity mu_p (1 + Bn). It drops what the 3D slab drops (the curvature and with it the centrifugal
+force, 3 % of the head here) and, beyond the slab, any flow that varies along the circumference. Checked against the
+slab at one design point in docs/seal.md."""
 from __future__ import annotations
 
 from dataclasses import replace
