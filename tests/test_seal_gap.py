@@ -72,16 +72,12 @@ def test_case_numbers():
 
 
 def test_refused_settings_name_the_field():
-    with pytest.raises(ConfigError, match="scene.labyrinth = 'steps' with scene.dim = 3"):
-        resolve("seal_gap", {"scene.dim": 3, "scene.labyrinth": "steps"})
     with pytest.raises(ConfigError, match="scene.swirl_force = true with scene.dim = 3"):
         resolve("seal_gap", {"scene.dim": 3, "scene.swirl_force": True})
     with pytest.raises(ConfigError, match=r"scene.slab_layers = 8: .* at least 11 l0"):
         resolve("seal_gap", {"scene.dim": 3, "scene.slab_layers": 8})
     with pytest.raises(ConfigError, match="scene.swirl = true with scene.dim = 3"):
         resolve("seal_gap", {"scene.dim": 3, "scene.swirl": True})
-    with pytest.raises(ConfigError, match="scene.labyrinth = 'grooves' with scene.swirl = true"):
-        resolve("seal_gap", {"scene.swirl": True, "scene.labyrinth": "grooves"})
     with pytest.raises(ConfigError, match="scene.swirl_force = true with scene.swirl = true"):
         resolve("seal_gap", {"scene.swirl": True, "scene.swirl_force": True})
     with pytest.raises(ConfigError, match="fluid.viscosity_scheme = 'explicit'.*allowed 'implicit'"):
@@ -98,6 +94,52 @@ def test_refused_settings_name_the_field():
         resolve("seal_gap", {"scene.static_ratio": 2.0, **NEWTONIAN})
     with pytest.raises(ConfigError, match="scene.gap_width"):
         resolve("seal_gap", {"scene.gap_width": 0.5})
+
+
+@pytest.mark.parametrize("labyrinth", ["none", "steps", "grooves"])
+def test_the_turning_roller_is_the_solid_below_the_path(labyrinth):
+    """The walls the 2.5D section and the slab turn (scenes.seal_slab.roller_mask) are exactly the solid on the far
+    side of the path from the collar: the lattice's solid points fall into connected pieces, the collar above the
+    path and the roller (with the bath's floor and the cavity's walls) below it; the roller is the lower piece on
+    the cavity side of the bath (x > 0) but for the cavity's far wall, the steps' risers included, the grooves'
+    walls (in the collar) not. Both models accept every labyrinth."""
+    from scipy import ndimage
+
+    from mps_opt.geometry.walls import lattice_points
+    from mps_opt.scenes.seal_slab import roller_mask
+
+    over = {"scene.labyrinth": labyrinth, "scene.labyrinth_count": 2}
+    for model in ({"scene.swirl": True}, {"scene.dim": 3}):
+        resolve("seal_gap", {**over, **model})
+    cfg = resolve("seal_gap", over)
+    sf, lay, l0 = SEAL.scene_file(cfg)
+    scene = SEAL.build(cfg)
+    pts = lattice_points(l0, (sf.lo, sf.hi))
+    free = np.minimum(sf.bodies[0].solid.distance(pts), sf.bodies[1].solid.distance(pts)) > 0.0
+    origin = pts.min(axis=0)
+    ix = np.round((pts - origin) / l0).astype(int)
+    solid = np.zeros(ix.max(axis=0) + 1, dtype=bool)
+    solid[ix[:, 0], ix[:, 1]] = ~free
+    labels, _ = ndimage.label(solid)
+
+    def piece(x, y):
+        return labels[tuple(np.round((np.array([x, y]) - origin) / l0).astype(int))]
+
+    below = piece(0.5 * lay.gap_length, -3.0 * l0)
+    above = piece(0.5 * lay.gap_length, lay.rise + lay.gap_width + lay.depth + 3.0 * l0)
+    assert below > 0 and above > 0 and below != above
+    wall = scene.ptype != FLUID
+    j = np.round((scene.pos[wall] - origin) / l0).astype(int)
+    assert np.allclose(origin + j * l0, scene.pos[wall], rtol=0, atol=1e-9 * l0)  # walls sit on the lattice
+    x, y = scene.pos[wall, 0], scene.pos[wall, 1]
+    far_wall = (x > lay.gap_length + lay.cavity_width) & (y >= lay.rise)  # the cavity's far wall stands
+    truth = (labels[j[:, 0], j[:, 1]] == below) & (x > 0.0) & ~far_wall
+    mask = roller_mask(scene.pos, scene.ptype, lay)
+    assert not mask[~wall].any()
+    assert np.array_equal(mask[wall], truth)
+    if labyrinth == "steps":  # the risers turn: roller particles right of each passage, above the first floor
+        x = scene.pos[mask, 0]
+        assert np.any((x > lay.segments()[1] + lay.gap_width) & (scene.pos[mask, 1] > 0.0))
 
 
 @pytest.mark.parametrize("labyrinth, count", [("none", 0), ("steps", 2), ("grooves", 3)])
@@ -332,16 +374,18 @@ def test_the_default_run_is_seven_revolutions():
 # --------------------------------------------------------------------------- the 2.5D section (scene.swirl)
 
 
-def test_swirl_is_passive_for_a_newtonian_mud_and_the_roller_drives_it(tmp_path):
+@pytest.mark.parametrize("labyrinth", ["none", "steps"])
+def test_swirl_is_passive_for_a_newtonian_mud_and_the_roller_drives_it(tmp_path, labyrinth):
     """scene.swirl = true (scenes.seal_swirl): for a Newtonian mud with no centrifugal force the swirl does not act
     back on the plane, so every in-plane number is the plain section's (same matrix, one more column); the roller's
     walls hold w = omega R after the 0.05 s spin-up, everything else that is not fluid w = 0, and the gap's mud
-    swirls between the two (swirl ratio in (0, 1); plane Couette 0.5 once developed, w^2/nu = 0.18 s here)."""
+    swirls between the two (swirl ratio in (0, 1); plane Couette 0.5 once developed, w^2/nu = 0.18 s here). With
+    a stepped path too, whose risers turn with the roller."""
     from mps_opt.io.vtk import read_vtu
     from mps_opt.run import simulate
     from mps_opt.scenes.seal_slab import roller_mask
 
-    over = {"scene.dh": 0.25, "run.end_time": 0.06, "run.threads": 1, **NEWTONIAN}
+    over = {"scene.dh": 0.25, "run.end_time": 0.06, "run.threads": 1, "scene.labyrinth": labyrinth, **NEWTONIAN}
     plain = run(over)
     cfg = resolve("seal_gap", {**over, "scene.swirl": True})
     turning = simulate(cfg, tmp_path)
@@ -352,7 +396,7 @@ def test_swirl_is_passive_for_a_newtonian_mud_and_the_roller_drives_it(tmp_path)
     assert math.isnan(plain.metrics.get("swirl_ratio", math.nan))
     pos, fields = read_vtu(sorted((tmp_path / "snapshots").glob("step_*.vtu"))[-1])
     U = cfg.scene.omega * cfg.scene.gap_radius
-    roller = roller_mask(pos, fields["type"])
+    roller = roller_mask(pos, fields["type"], SEAL.layout(cfg))
     assert roller.sum() == turning.info["roller_wall_particles"] > 0
     assert np.allclose(fields["swirl"][roller], U)
     assert np.all(fields["swirl"][(fields["type"] != FLUID) & ~roller] == 0.0)

@@ -171,9 +171,9 @@ class SealGapScene:
 
     @staticmethod
     def _check_slab(cfg) -> None:
-        """The 3D slab's own limits (scenes.seal_slab): a plain gap, no stand-in swirl force, a long enough period."""
+        """The 3D slab's own limits (scenes.seal_slab): no stand-in swirl force, a long enough period."""
         p, k = cfg.scene, cfg.kernel
-        _plain_gap_only(p, "scene.dim = 3")
+        _carries_swirl(p, "scene.dim = 3")
         need = min_layers(max(k.re_number_density, k.re_gradient, k.re_laplacian) + k.skin)
         if p.slab_layers < need:
             raise ConfigError(f"scene.slab_layers = {p.slab_layers}: the periodic slab needs at least {need} l0 "
@@ -182,12 +182,12 @@ class SealGapScene:
 
     @staticmethod
     def _check_swirl(cfg) -> None:
-        """The 2.5D section's limits (scenes.seal_swirl): 2D, a plain gap, no stand-in force, the implicit step."""
+        """The 2.5D section's limits (scenes.seal_swirl): 2D, no stand-in force, the implicit step."""
         p = cfg.scene
         if p.dim != 2:
             raise ConfigError("scene.swirl = true with scene.dim = 3: the slab carries the swirl itself; allowed "
                               "scene.swirl = false in 3D")
-        _plain_gap_only(p, "scene.swirl = true")
+        _carries_swirl(p, "scene.swirl = true")
         if cfg.fluid.viscosity_scheme != "implicit":
             raise ConfigError(f"scene.swirl = true with fluid.viscosity_scheme = {cfg.fluid.viscosity_scheme!r}: the "
                               "swirl is diffused by the implicit viscous step; allowed 'implicit'")
@@ -260,12 +260,9 @@ class SealGapScene:
         return scene
 
 
-def _plain_gap_only(p, model: str) -> None:
-    """The limits the slab and the 2.5D section share: the roller's turning faces are found for the plain gap only,
-    and the stand-in swirl force is for a model that does not carry the swirl."""
-    if p.labyrinth != "none":
-        raise ConfigError(f"scene.labyrinth = {p.labyrinth!r} with {model}: the turning faces are found for the "
-                          "plain gap only; allowed scene.labyrinth = 'none'")
+def _carries_swirl(p, model: str) -> None:
+    """The limit the slab and the 2.5D section share: the stand-in swirl force is for a model that does not carry
+    the swirl."""
     if p.swirl_force:
         raise ConfigError(f"scene.swirl_force = true with {model}: the model carries the swirl itself; allowed false")
 

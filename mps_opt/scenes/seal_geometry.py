@@ -94,6 +94,16 @@ class SealLayout:
         p = self.pad(l0)
         return (-self.bath_width - p, -self.bath_depth - p), (self.gap_length + self.cavity_width + p, self.top)
 
+    def floor(self, x) -> np.ndarray:
+        """Height (m) of the path's floor, the roller's face, at axial positions x (m): 0 along the first segment and
+        below the bath, k depth from the k-th step's radial passage on (its far side, x_k + w), the cavity's floor
+        (rise) past the last; 0 everywhere for a plain gap or grooves (cut in the collar, not the roller)."""
+        x = np.asarray(x, dtype=float)
+        if not self.steps:
+            return np.zeros_like(x)
+        passages = np.asarray(self.segments()[1:-1]) + self.gap_width
+        return self.depth * np.searchsorted(passages, x, side="right").astype(float)
+
     def segments(self) -> list[float]:
         """x (m) of the ends of the path's segments: 0, x_1, ..., L (count + 1 segments for a labyrinth)."""
         n = self.count if self.labyrinth != "none" else 0

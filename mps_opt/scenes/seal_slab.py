@@ -3,8 +3,8 @@ periodic along the circumference, with the roller's surfaces sliding along it at
 
 The gap is a thin annulus (w / R = 0.04 at the default design), so a short arc of it, unrolled, is a slab: x along the
 roller axis (as in the section), y along the circumference (periodic, `slab_layers` l0 long), z up. The roller's wall
-particles (every wall and dummy particle below the gap's floor on the cavity side of the bath wall: the gap's floor, the
-roller's end face under the gap, the cavity's floor) keep their positions and slide at U = omega R_gap along y
+particles (every wall and dummy particle below the path's floor on the cavity side of the bath wall: the gap's floor, a
+stepped path's risers, the roller's end face under the gap, the cavity's floor; roller_mask) keep their positions and slide at U = omega R_gap along y
 (kernel.motion.SlidingSurface), so the mud in the gap is sheared by the swirl as in the machine; the collar, the bath's
 walls and the cavity's far wall stand. What the slab keeps that the section drops: the swirl and its shear (which yields
 a Bingham mud across the whole thin gap at any speed: its stress is uniform there). What it still drops: the annulus'
@@ -35,10 +35,11 @@ def min_layers(list_radius_l0: float) -> int:
     return int(math.ceil(3.0 * list_radius_l0 - 1e-9))
 
 
-def roller_mask(pos2: np.ndarray, ptype: np.ndarray) -> np.ndarray:
-    """Wall and dummy particles of the turning roller in the section (x, y up): below the gap's floor (y < 0) on the
-    cavity side of the bath's wall (x > 0)."""
-    return (ptype != FLUID) & (pos2[:, 1] < 0.0) & (pos2[:, 0] > 0.0)
+def roller_mask(pos2: np.ndarray, ptype: np.ndarray, layout) -> np.ndarray:
+    """Wall and dummy particles of the turning roller in the section (x, y up): below the path's floor
+    (layout.floor: y < 0 for a plain gap or grooves, the staircase of a stepped path) on the cavity side of the
+    bath's wall (x > 0). The collar, above the path, and the bath's walls stand."""
+    return (ptype != FLUID) & (pos2[:, 1] < layout.floor(pos2[:, 0])) & (pos2[:, 0] > 0.0)
 
 
 def extrude(pos2: np.ndarray, layers: int, l0: float) -> np.ndarray:
@@ -59,8 +60,8 @@ class GapSwirlSampler:
 
     inner: object
     rim_speed: float
-    gap: tuple
-    """(x0, x1, lo, hi) of the gap (m): x along the axis, lo..hi across the gap (y of the section, z of the slab)."""
+    layout: object
+    """The design (scenes.seal_geometry.SealLayout): the gap's path is 0 <= x <= L, floor(x) .. floor(x) + w across."""
     window_start: float
     """s: start of the measuring window (the section sampler's)."""
 
@@ -73,9 +74,11 @@ class GapSwirlSampler:
         return getattr(self.inner, name)
 
     def record_swirl(self, pos, fluid, swirl, across: int) -> None:
-        """Append the mean of `swirl` (m/s) over the fluid in the gap (axis `across` of pos across it) over U."""
-        x0, x1, lo, hi = self.gap
-        inside = fluid & (pos[:, 0] >= x0) & (pos[:, 0] <= x1) & (pos[:, across] >= lo) & (pos[:, across] <= hi)
+        """Append the mean of `swirl` (m/s) over the fluid in the gap's path (axis `across` of pos across it, from
+        the roller's face) over U."""
+        x, lay = pos[:, 0], self.layout
+        h = pos[:, across] - lay.floor(x)
+        inside = fluid & (x >= 0.0) & (x <= lay.gap_length) & (h >= 0.0) & (h <= lay.gap_width)
         ok = swirl is not None and inside.any() and self.rim_speed > 0.0
         self.swirl.append(float(swirl[inside].mean()) / self.rim_speed if ok else float("nan"))
 
@@ -122,7 +125,7 @@ def slab_scene(section, cfg, layout, l0: float, rim_speed: float, kernel_constan
     n2 = section.pos.shape[0]
     pos = extrude(section.pos, layers, l0)
     ptype = np.tile(section.ptype, layers)
-    roller = np.flatnonzero(np.tile(roller_mask(section.pos, section.ptype), layers))
+    roller = np.flatnonzero(np.tile(roller_mask(section.pos, section.ptype, layout), layers))
     walls = None
     if rim_speed > 0.0:
         walls = SlidingSurface(index=roller, reference=pos[roller].copy(), velocity=np.array([0.0, rim_speed, 0.0]),
@@ -131,7 +134,7 @@ def slab_scene(section, cfg, layout, l0: float, rim_speed: float, kernel_constan
     period = np.array([0.0, depth, 0.0])
     re, n0 = kernel_constants
     sampler = SlabSampler(section.sampler, re=re, n0=n0, l0=l0, depth=depth, period=period, rim_speed=rim_speed,
-                          gap=(0.0, layout.gap_length, 0.0, layout.gap_width),
+                          layout=layout,
                           window_start=_window_start(section.sampler))
     fields = {k: (np.tile(v, layers) if v.ndim == 1 else None) for k, v in (section.snapshot_fields or {}).items()}
     fields = {k: v for k, v in fields.items() if v is not None}

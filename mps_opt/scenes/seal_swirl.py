@@ -8,7 +8,9 @@ the collar and the housing w = 0), and its shear |grad w| added to the in-plane 
 (kernel.viscosity, kernel.shear_rate), so a Bingham mud in the gap is yielded by the swirl at any speed: the swirl's
 shear stress is uniform across a thin gap, so it is at least tau_y everywhere once the roller turns, and
 Bn = tau_y w / (mu_p U) sets the apparent viscosity mu_p (1 + Bn). It drops what the 3D slab drops (the curvature and with it the centrifugal
-force, 3 % of the head here) and, beyond the slab, any flow that varies along the circumference. Checked against the
+force, 3 % of the head here) and, beyond the slab, any flow that varies along the circumference. A labyrinth's faces
+turn at the one rim speed omega R (a stepped path's 1.5 mm rises change the face's radius, and so its speed, by 2 % per
+step at R = 70 mm: dropped like the curvature). Checked against the
 slab at one design point in docs/seal.md."""
 from __future__ import annotations
 
@@ -31,9 +33,8 @@ class SwirlSectionSampler(GapSwirlSampler):
 def swirl_section(section, layout, rim_speed: float):
     """The 2.5D SceneSetup from the section's: the roller's walls turning at `rim_speed` (m/s) after SPIN_UP s,
     the swirl ratio sampled in the gap."""
-    roller = np.flatnonzero(roller_mask(section.pos, section.ptype))
-    sampler = SwirlSectionSampler(section.sampler, rim_speed=rim_speed,
-                                  gap=(0.0, layout.gap_length, 0.0, layout.gap_width),
+    roller = np.flatnonzero(roller_mask(section.pos, section.ptype, layout))
+    sampler = SwirlSectionSampler(section.sampler, rim_speed=rim_speed, layout=layout,
                                   window_start=_window_start(section.sampler))
     info = dict(section.info, model="2.5D section with swirl (scenes.seal_swirl)", roller_wall_particles=roller.size)
     # u_ref stays the section's: the swirl moves no particle in the plane, so it sets no Courant limit
