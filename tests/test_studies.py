@@ -9,6 +9,7 @@ import pytest
 
 from mps_opt import SOLVER_VERSION
 from mps_opt.runs.store import run_key
+from mps_opt.study.robust import is_robust, load_robust
 from mps_opt.sweep.campaign import is_campaign
 from mps_opt.study.definition import (
     StudyError, available_studies, expand, load_study, parse_study, study_to_dict,
@@ -32,7 +33,7 @@ def test_one_and_two_input_studies_of_other_sources():
     assert src.standard is None  # alpha = 0, the default, is not on a log axis
 
 
-@pytest.mark.parametrize("name", [n for n in available_studies() if not is_campaign(n)])
+@pytest.mark.parametrize("name", [n for n in available_studies() if not is_campaign(n) and not is_robust(n)])
 def test_study_loads_expands_and_round_trips(name):
     study = load_study(name)
     assert study.name == name
@@ -130,3 +131,12 @@ def test_overrides_merge_and_validate():
     assert expand(study)[0]["run_config"]["run"]["end_time"] == 0.1
     with pytest.raises(StudyError, match="did you mean"):
         load_study("smoke").with_overrides({"solver.tolerence": 1e-6})
+
+
+@pytest.mark.parametrize("name", [n for n in available_studies() if is_robust(n)])
+def test_robust_study_loads_and_its_members_expand(name):
+    """A shipped robust study: its members load, share the inputs and ranges, and every member's runs resolve."""
+    r = load_robust(name)
+    assert r.name == name and len(r.members) >= 2
+    for m in r.members:
+        assert m.study.inputs == r.inputs and m.study.filter and len(expand(m.study)) > 0

@@ -252,6 +252,7 @@ class RotatingSampler:
             "surface_rms_error_mean_profile": float(np.sqrt(np.sum(self.area * mean_err**2) / self.area.sum())
                                                     / v.depth),
             "volume_ratio": float(np.mean(volume[w]) / self.volume0),
+            "volume_change_pct": float(abs(np.mean(volume[w]) / self.volume0 - 1.0) * 100.0),  # either sign
             "final_volume_ratio": float(volume[-1] / self.volume0),
             "surface_rise": float(np.mean(rise[w])),
             "exact_surface_rise": float((self.exact_bins[self.outer].mean() - self.exact_bins[self.inner].mean())
@@ -292,6 +293,8 @@ class RotatingCylinder:
     Params = RotatingCylinderParams
     warmup = {"scene.dD": "0.125"}
     """Coarsest allowed vessel: what a sweep worker runs once to load the compiled kernel."""
+    resolution_key = "dD"
+    """A design study's resolutions (its dh list) are this scene's particle size over the diameter."""
     defaults = {"run.courant": 0.2}
     """Courant 0.2 on U_ref = max(omega R, sqrt(g h0)): the slosh of a rigid start moves at the long-wave speed."""
 

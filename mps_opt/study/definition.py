@@ -329,15 +329,22 @@ def resolution_label(dim: int, dh: float, mixed_dims: bool) -> str:
     return f"{dim}D dh={dh:g}" if mixed_dims else f"dh={dh:g}"
 
 
+def resolution_key(scene) -> str:
+    """The scene parameter a study's ``dh`` sets: the particle size over the scene's reference length (``dh``
+    for most scenes; a scene may name its own, e.g. the rotating container's ``dD``)."""
+    return getattr(scene, "resolution_key", "dh")
+
+
 def run_config(study: Study, point: Sequence[float] | Mapping[str, float], dh: float,
                dim: int | None, seed: int | None = None) -> dict[str, Any]:
     """Resolved run config (``Config.to_dict()``) of one design point (values in axis order, or by axis
     name); StudyError on a bad override."""
     from mps_opt.config import ConfigError, resolve
+    from mps_opt.scenes import SCENES
 
     values = [point[a.name] for a in study.axes] if isinstance(point, Mapping) else list(point)
     overrides = {k: as_text(v) for k, v in study.set.items()}
-    overrides["scene.dh"] = repr(dh)
+    overrides[f"scene.{resolution_key(SCENES.get(study.scene))}"] = repr(dh)
     overrides.update({a.key: repr(float(v)) for a, v in zip(study.axes, values)})
     if dim is not None:
         overrides["scene.dim"] = str(dim)

@@ -179,8 +179,11 @@ def _sweep(argv: list[str]) -> int:
     from mps_opt.study.definition import expand
 
     args = _sweep_parser().parse_args(argv)
+    from mps_opt.study.robust import is_robust
     from mps_opt.sweep.campaign import is_campaign
 
+    if is_robust(args.study):
+        return _robust(args)
     if is_campaign(args.study):
         return _campaign(args)
     try:
@@ -244,6 +247,45 @@ def _campaign(args) -> int:
     return _print_campaign(summary, out)
 
 
+def _robust(args) -> int:
+    """A robust calibration (kind = "robust"): every member study into OUT/<label>, then their combination."""
+    from mps_opt.study.robust import load_robust
+    from mps_opt.sweep.robust_run import run_robust
+
+    if args.set or args.filter:
+        raise UsageError("--set / --filter: a robust study's members are studies of their own; give each member's "
+                         "overrides in its study file, or its thresholds as members.filter")
+    try:
+        r = load_robust(args.study)
+    except StudyError as exc:
+        raise UsageError(str(exc)) from None
+    ex = r.members[0].study.executor
+    kind = args.executor or ex.kind
+    workers = args.workers if args.workers is not None else (ex.workers or os.cpu_count() or 1)
+    if workers < 1:
+        raise UsageError(f"--workers {workers}: must be >= 1")
+    out = Path(args.out) if args.out else Path.cwd() / f"sweep-{r.name}"
+    _prepare_out(out)
+    with _lock(out, args.wait):
+        print(f"mps_opt.sweep: robust study {r.name!r}, members {', '.join(m.label for m in r.members)}, "
+              f"executor {kind} x {workers} -> {out.resolve()}", flush=True)
+        try:
+            summary = run_robust(r, out, kind, workers, args.scheduler or ex.scheduler, progress=PROGRESS[args.progress])
+        except StudyError as exc:
+            raise UsageError(str(exc)) from None
+    return _print_robust(summary, out)
+
+
+def _print_robust(summary: dict[str, Any], out: Path) -> int:
+    o = summary["optimum"]
+    where = ", ".join(f"{n} = {o[n]:.4g}" for n in summary["inputs"])
+    verdict = "feasible for every member" if o.get("feasible") else "no point feasible for every member; best"
+    print(f"mps_opt.sweep: robust optimum {where} ({verdict}); binding: {', '.join(summary['binding']) or 'none'}; "
+          f"{summary['runs']} runs, {summary['run_s'] / 60:.1f} min of run time; report "
+          f"{out / 'report' / 'index.md'}", flush=True)
+    return 0
+
+
 def cost_text(summary: dict[str, Any]) -> str:
     """This invocation's wall time, and the runs' compute summed over the directory (resumes included)."""
     now = f"{summary['wall_s']:.1f} s now"
@@ -270,6 +312,19 @@ def _report(argv: list[str]) -> int:
 
     args = _report_parser().parse_args(argv)
     run_dir = Path(args.dir)
+    from mps_opt.study.robust import is_robust
+
+    if is_robust(run_dir / CONFIG_NAME):
+        from mps_opt.sweep.robust_run import report_robust
+
+        if args.filter:
+            raise UsageError("--filter: a robust study's thresholds are its members'; give them as members.filter")
+        _check_writable(run_dir, "report")
+        with _lock(run_dir, args.wait):
+            try:
+                return _print_robust(report_robust(run_dir), run_dir)
+            except StudyError as exc:
+                raise UsageError(str(exc)) from None
     try:
         check_report_dir(run_dir)  # before anything is created there (the lock file included)
     except StudyError as exc:
