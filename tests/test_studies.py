@@ -11,8 +11,9 @@ from mps_opt import SOLVER_VERSION
 from mps_opt.runs.store import run_key
 from mps_opt.study.robust import is_robust, load_robust
 from mps_opt.sweep.campaign import is_campaign
+from mps_opt.scenes import SCENES
 from mps_opt.study.definition import (
-    StudyError, available_studies, expand, load_study, parse_study, study_to_dict,
+    StudyError, available_studies, expand, load_study, parse_study, resolution_key, study_to_dict,
 )
 
 PAPER_LEVELS = [0.1, 0.19, 0.28, 0.37, 0.46, 0.55, 0.64, 0.73, 0.82, 0.91, 1.0]
@@ -47,7 +48,8 @@ def test_study_loads_expands_and_round_trips(name):
         for axis in study.axes:
             section, _, field = axis.key.partition(".")
             assert d["run_config"][section][field] == d["labels"][axis.name]
-        assert d["run_config"]["scene"]["dh"] == d["labels"]["dh"]
+        key = resolution_key(SCENES[study.scene])  # the scene's own resolution parameter (rotating: dD)
+        assert d["run_config"]["scene"][key] == d["labels"]["dh"]
     assert parse_study(study_to_dict(study), "round trip") == study
 
 
