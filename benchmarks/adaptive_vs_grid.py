@@ -85,7 +85,7 @@ def figure(g: dict, ad: dict, g2: dict | None, like, path: Path) -> None:
     fig, axes = new_figure(1, 1, panel=(5.2, 4.4))
     ax = axes[0, 0]
     ax.contourf(X, Y, g["mask"].astype(float), levels=[0.5, 1.5], colors=["0.85"])
-    handles = [Line2D([], [], color="0.85", lw=8, label="grid: feasible (both d/h)")]
+    handles = [Line2D([], [], color="0.85", lw=8, label="grid: feasible (at every d/h it ran)")]
     for d, colour, label in ((g, "k", "grid"), (g2, "0.45", "second grid (other seed)"), (ad, "tab:red", "adaptive")):
         if d is None:
             continue
@@ -100,7 +100,8 @@ def figure(g: dict, ad: dict, g2: dict | None, like, path: Path) -> None:
     pts = df.drop_duplicates(subset=list(names))
     n0 = len(a.study.points) if a.study.adaptive is None else None
     summary = json.loads((Path(ad["dir"]) / "summary.json").read_text()) if (Path(ad["dir"]) / "summary.json").is_file() else {}
-    initial = {tuple(round(v, 6) for v in p) for p in (summary.get("adaptive") or {}).get("initial_points", [])}
+    initial = {tuple(round(float(p[n] if isinstance(p, dict) else p[i]), 6) for i, n in enumerate(names))
+               for p in (summary.get("adaptive") or {}).get("initial_points", [])}
     for _, r in pts.iterrows():
         first = tuple(round(float(r[n]), 6) for n in names) in initial if n0 is None else True
         ax.plot(r[names[0]], r[names[1]], marker="o" if first else "s", ms=4, ls="none",
@@ -147,12 +148,13 @@ def main(argv=None) -> int:
         out["grid2"] = {k: v for k, v in g2.items() if k not in hide}
         out["score_at_optimum_on_grid2_surfaces"] = {"grid": score_at(g2["analysis"], g["optimum"]),
                                                      "adaptive": score_at(g2["analysis"], ad["optimum"])}
-    if args.figure:
-        figure(g, ad, g2, like, args.figure)
+
     text = json.dumps(out, indent=2, default=float)
     print(text)
     if args.json:
         args.json.write_text(text + "\n")
+    if args.figure:
+        figure(g, ad, g2, like, args.figure)
     return 0
 
 
