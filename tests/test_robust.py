@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from threadpoolctl import threadpool_limits
 
-from fake_runs import fake_still_water
+from fake_runs import _TWO_OBJECTIVES, fake_still_water
 from mps_opt.analysis.robust import MemberSurfaces, combine, range_unit
 from mps_opt.study.definition import StudyError
 from mps_opt.study.robust import is_robust, load_robust
@@ -112,13 +112,7 @@ gamma = [{gammas}]
 "run.end_time" = 0.1
 [surrogate]
 restarts = 0
-[surrogate.objectives.gradient_error_pct]
-log = true
-clip = 100.0
-[surrogate.objectives.pressure_std_pct]
-log = true
-clip = 100.0
-[filter]
+""" + _TWO_OBJECTIVES.replace("{", "{{").replace("}", "}}") + """[filter]
 gradient_error_pct = "< {limit}"
 [select]
 score = "pressure_std_pct"

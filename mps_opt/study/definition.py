@@ -290,6 +290,29 @@ def _studies_dir() -> Any:
     return importlib.resources.files("mps_opt.studies")
 
 
+def read_study_file(ref: str | os.PathLike[str]) -> tuple[str, str, Path]:
+    """(text, source label, folder that relative paths inside it start from: the file's, or the cwd) of a study
+    file given as a path or a shipped name; StudyError if there is none."""
+    text_ref = os.fspath(ref)
+    path = Path(text_ref)
+    if path.is_file():
+        return path.read_text(encoding="utf-8"), str(path), path.resolve().parent
+    res = _studies_dir().joinpath(f"{text_ref}.toml")
+    if res.is_file():
+        return res.read_text(encoding="utf-8"), f"mps_opt.studies/{text_ref}.toml", Path.cwd()
+    raise StudyError(f"study {text_ref!r} not found")
+
+
+def study_file_kind(ref: str | os.PathLike[str]) -> str | None:
+    """The ``kind`` a study file declares ("cases", "robust"; None for a design study, an unreadable or a
+    missing file)."""
+    try:
+        kind = tomllib.loads(read_study_file(ref)[0]).get("kind")
+    except (StudyError, tomllib.TOMLDecodeError):
+        return None
+    return kind if isinstance(kind, str) else None
+
+
 def available_studies() -> list[str]:
     """Names of the shipped studies (``studies/*.toml``), sorted."""
     return sorted(p.name[:-5] for p in _studies_dir().iterdir() if p.name.endswith(".toml"))

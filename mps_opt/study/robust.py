@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from mps_opt.study.criteria import parse_thresholds
-from mps_opt.study.definition import Study, StudyError, _studies_dir, load_study
+from mps_opt.study.definition import Study, StudyError, load_study, read_study_file, study_file_kind
 
 __all__ = ["Member", "RobustStudy", "is_robust", "load_robust", "parse_robust", "robust_to_dict"]
 
@@ -75,29 +75,13 @@ class RobustStudy:
         return next(m for m in self.members if m.label == label)
 
 
-def _read(ref: str | os.PathLike[str]) -> tuple[str, str, Path]:
-    """(text, source label, folder that relative member paths start from)."""
-    text_ref = os.fspath(ref)
-    path = Path(text_ref)
-    if path.is_file():
-        return path.read_text(encoding="utf-8"), str(path), path.resolve().parent
-    res = _studies_dir().joinpath(f"{text_ref}.toml")
-    if res.is_file():
-        return res.read_text(encoding="utf-8"), f"mps_opt.studies/{text_ref}.toml", Path.cwd()
-    raise StudyError(f"study {text_ref!r} not found")
-
-
 def is_robust(ref: str | os.PathLike[str]) -> bool:
     """True when the study file (shipped name or path) declares kind = "robust"."""
-    try:
-        text = _read(ref)[0]
-        return tomllib.loads(text).get("kind") == KIND
-    except (StudyError, tomllib.TOMLDecodeError):
-        return False
+    return study_file_kind(ref) == KIND
 
 
 def load_robust(ref: str | os.PathLike[str]) -> RobustStudy:
-    text, source, base = _read(ref)
+    text, source, base = read_study_file(ref)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

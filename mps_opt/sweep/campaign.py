@@ -30,7 +30,7 @@ from mps_opt.kernel.params import nearest
 from mps_opt.methods import METHODS
 from mps_opt.study.settings import ExecutorSettings
 from mps_opt.study.settings import parse_executor as _parse_executor
-from mps_opt.study.definition import StudyError, _studies_dir
+from mps_opt.study.definition import StudyError, read_study_file, study_file_kind
 
 __all__ = ["Group", "Campaign", "is_campaign", "load_campaign", "parse_campaign", "expand_campaign",
            "run_campaign", "report_campaign"]
@@ -175,31 +175,12 @@ def expand_campaign(camp: Campaign, check_only: bool = False) -> list[dict[str, 
 
 def is_campaign(ref: str | os.PathLike[str]) -> bool:
     """True when the study file (shipped name or path) declares kind = "cases"."""
-    try:
-        text = _read(ref)[0]
-    except StudyError:
-        return False
-    try:
-        return tomllib.loads(text).get("kind") == "cases"
-    except tomllib.TOMLDecodeError:
-        return False
-
-
-def _read(ref) -> tuple[str, str, Path]:
-    """(text, source label, folder that relative from_summary paths start from: the file's, or the cwd)."""
-    text_ref = os.fspath(ref)
-    path = Path(text_ref)
-    if path.is_file():
-        return path.read_text(encoding="utf-8"), str(path), path.resolve().parent
-    res = _studies_dir().joinpath(f"{text_ref}.toml")
-    if res.is_file():
-        return res.read_text(encoding="utf-8"), f"mps_opt.studies/{text_ref}.toml", Path.cwd()
-    raise StudyError(f"study {text_ref!r} not found")
+    return study_file_kind(ref) == "cases"
 
 
 def load_campaign(ref: str | os.PathLike[str]) -> Campaign:
     """Load a case study by shipped name or path."""
-    text, source, base = _read(ref)
+    text, source, base = read_study_file(ref)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

@@ -193,10 +193,7 @@ def _sweep(argv: list[str]) -> int:
     except StudyError as exc:
         raise UsageError(str(exc)) from None
     study = apply_filter(study, args.filter)
-    kind = args.executor or study.executor.kind
-    workers = args.workers if args.workers is not None else (study.executor.workers or os.cpu_count() or 1)
-    if workers < 1:
-        raise UsageError(f"--workers {workers}: must be >= 1")
+    kind, workers = _executor_choice(args, study.executor)
     scheduler = args.scheduler or study.executor.scheduler
     if kind == "dask" and not scheduler:
         raise UsageError("--executor dask joins a running cluster: give --scheduler tcp://HOST:8786 "
@@ -213,6 +210,15 @@ def _sweep(argv: list[str]) -> int:
         except StudyError as exc:
             raise UsageError(str(exc)) from None
     return _print_result(summary, out)
+
+
+def _executor_choice(args, executor) -> tuple[str, int]:
+    """(kind, workers) from the command line, else the study file's [executor], else every core."""
+    kind = args.executor or executor.kind
+    workers = args.workers if args.workers is not None else (executor.workers or os.cpu_count() or 1)
+    if workers < 1:
+        raise UsageError(f"--workers {workers}: must be >= 1")
+    return kind, workers
 
 
 def _campaign(args) -> int:
@@ -233,10 +239,7 @@ def _campaign(args) -> int:
         n_runs = len(expand_campaign(camp))
     except StudyError as exc:
         raise UsageError(str(exc)) from None
-    kind = args.executor or camp.executor.kind
-    workers = args.workers if args.workers is not None else (camp.executor.workers or os.cpu_count() or 1)
-    if workers < 1:
-        raise UsageError(f"--workers {workers}: must be >= 1")
+    kind, workers = _executor_choice(args, camp.executor)
     out = Path(args.out) if args.out else Path.cwd() / f"sweep-{camp.name}"
     _prepare_out(out)
     with _lock(out, args.wait):
@@ -260,10 +263,7 @@ def _robust(args) -> int:
     except StudyError as exc:
         raise UsageError(str(exc)) from None
     ex = r.members[0].study.executor
-    kind = args.executor or ex.kind
-    workers = args.workers if args.workers is not None else (ex.workers or os.cpu_count() or 1)
-    if workers < 1:
-        raise UsageError(f"--workers {workers}: must be >= 1")
+    kind, workers = _executor_choice(args, ex)
     out = Path(args.out) if args.out else Path.cwd() / f"sweep-{r.name}"
     _prepare_out(out)
     with _lock(out, args.wait):
