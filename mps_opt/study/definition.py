@@ -303,6 +303,14 @@ def read_study_file(ref: str | os.PathLike[str]) -> tuple[str, str, Path]:
     raise StudyError(f"study {text_ref!r} not found")
 
 
+def parse_study_toml(text: str, source: str) -> dict:
+    """A study file's TOML as a dict; StudyError naming the file if it is not valid TOML."""
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise StudyError(f"{source}: invalid TOML: {exc}") from None
+
+
 def study_file_kind(ref: str | os.PathLike[str]) -> str | None:
     """The ``kind`` a study file declares ("cases", "robust"; None for a design study, an unreadable or a
     missing file)."""
@@ -337,11 +345,7 @@ def load_study(ref: str | os.PathLike[str]) -> Study:
                              f"(shipped: {', '.join(names)}; or give a path to a .toml file)")
         text = _studies_dir().joinpath(f"{text_ref}.toml").read_text(encoding="utf-8")
         source = f"mps_opt.studies/{text_ref}.toml"
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise StudyError(f"{source}: invalid TOML: {exc}") from None
-    return parse_study(data, source)
+    return parse_study(parse_study_toml(text, source), source)
 
 
 # --------------------------------------------------------------------------- designs

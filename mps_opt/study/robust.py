@@ -26,14 +26,14 @@ from __future__ import annotations
 import dataclasses
 import os
 import re
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from mps_opt.study.criteria import parse_thresholds
-from mps_opt.study.definition import Study, StudyError, load_study, read_study_file, study_file_kind
+from mps_opt.study.definition import (Study, StudyError, load_study, parse_study_toml, read_study_file,
+                                      study_file_kind)
 
 __all__ = ["Member", "RobustStudy", "is_robust", "load_robust", "parse_robust", "robust_to_dict"]
 
@@ -82,11 +82,7 @@ def is_robust(ref: str | os.PathLike[str]) -> bool:
 
 def load_robust(ref: str | os.PathLike[str]) -> RobustStudy:
     text, source, base = read_study_file(ref)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise StudyError(f"{source}: invalid TOML: {exc}") from None
-    return parse_robust(data, source, base)
+    return parse_robust(parse_study_toml(text, source), source, base)
 
 
 def _member_study(ref: str, base: Path, where: str) -> Study:

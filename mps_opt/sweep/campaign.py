@@ -19,7 +19,6 @@ import itertools
 import json
 import os
 import time
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,7 +29,7 @@ from mps_opt.kernel.params import nearest
 from mps_opt.methods import METHODS
 from mps_opt.study.settings import ExecutorSettings
 from mps_opt.study.settings import parse_executor as _parse_executor
-from mps_opt.study.definition import StudyError, read_study_file, study_file_kind
+from mps_opt.study.definition import StudyError, parse_study_toml, read_study_file, study_file_kind
 
 __all__ = ["Group", "Campaign", "is_campaign", "load_campaign", "parse_campaign", "expand_campaign",
            "run_campaign", "report_campaign"]
@@ -181,11 +180,7 @@ def is_campaign(ref: str | os.PathLike[str]) -> bool:
 def load_campaign(ref: str | os.PathLike[str]) -> Campaign:
     """Load a case study by shipped name or path."""
     text, source, base = read_study_file(ref)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise StudyError(f"{source}: invalid TOML: {exc}") from None
-    return parse_campaign(data, source, base=base)
+    return parse_campaign(parse_study_toml(text, source), source, base=base)
 
 
 def _warmup_scenes(pairs: tuple[tuple[str, tuple[int, ...]], ...]) -> None:
