@@ -158,3 +158,25 @@ def test_optimum_region_is_tight_on_a_clear_minimum_and_wide_on_noise():
     table["pressure_std_pct"] = 0.5 + rng.normal(0.0, 0.05, len(table))
     noisy = analyse(table, study, thresholds={"max_velocity": "< 100"}).region
     assert noisy["set_fraction"] > 0.2 and noisy["p_best_max"] < 0.3
+
+
+def test_report_of_a_study_without_the_still_water_metrics(tmp_path):
+    """A rotating or dam-break study records its own objectives only: the report draws no compression figure
+    (there is no compression ratio), and the speed-accuracy figure plots the study's objectives instead."""
+    data = tomllib.loads(files("mps_opt.studies").joinpath("smoke.toml").read_text())
+    data["study"]["levels"] = {"beta": LEVELS, "gamma": LEVELS}
+    data["surrogate"]["objectives"] = {"surface_rms_error": {"log": True, "clip": 1.0},
+                                       "volume_change_pct": {"log": True, "clip": 100.0}}
+    data["filter"] = {"surface_rms_error": "< 0.2", "volume_change_pct": "< 3.0"}
+    data["select"] = {"score": "surface_rms_error", "grid": 41}
+    data.pop("validate")
+    study = parse_study(data, "synthetic")
+    rows = [{"beta": b, "gamma": g, "dh": dh, "dim": 2, "key": f"{dh}-{b}-{g}", "status": "ok", "reason": "",
+             "surface_rms_error": 0.05 + 0.3 * (1 - b) * g + 0.01 * dh, "volume_change_pct": 0.5 + 4.0 * g,
+             "timings.wall_s": 0.1 + dh} for dh in (0.125, 0.1) for b in LEVELS for g in LEVELS]
+    a = analyse(pd.DataFrame(rows), study)
+    summary = build_summary(a, {"runs_total": 50, "runs_reused": 0, "runs_computed": 50, "runs_diverged": 0},
+                            {"total": 0, "computed": 0, "reused": 0}, {}, 1.0)
+    names = {p.name for p in render_report(tmp_path, a, summary, {})}
+    assert "fig_speed_accuracy.png" in names and "fig3_surfaces.png" in names
+    assert not {"fig2_compression_vs_gamma.png", "fig2_compression.png"} & names

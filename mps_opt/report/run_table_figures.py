@@ -7,6 +7,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import pandas as pd
 from matplotlib import colormaps
 from matplotlib.cm import ScalarMappable
 from matplotlib.colors import LogNorm, Normalize
@@ -118,11 +119,25 @@ def draw_compression(ctx: ReportContext) -> Figure:
     return fig
 
 
+def _metrics(ctx: ReportContext) -> list[str]:
+    """The accuracy metrics the runs figures show: the still-water ones the runs table holds, else the study's
+    own fitted objectives (a rotating or dam-break study records none of the still-water metrics)."""
+    cols = ctx.analysis.results.columns
+    return ([m for m in ACCURACY if _has_column(ctx, m)]
+            or [m for m in ctx.analysis.study.surrogate.objectives if m in cols and _has_column(ctx, m)])
+
+
+def _has_column(ctx: ReportContext, name: str) -> bool:
+    """The runs table has the column and at least one finite value in it."""
+    df = ctx.analysis.results
+    return name in df.columns and bool(np.isfinite(pd.to_numeric(df[name], errors="coerce")).any())
+
+
 def draw_speed_accuracy(ctx: ReportContext) -> Figure:
     """Time-loop seconds per simulated second (else wall time per run) vs each accuracy metric; one row per
     input, coloured by it."""
     a = ctx.analysis
-    metrics = [m for m in ACCURACY if m in a.results.columns]
+    metrics = _metrics(ctx)
     cost = _cost_column(a.results)
     fig, axes = new_figure(len(a.study.axes), len(metrics), panel=(3.4, 3.0))
     logs = {n: o.log for n, o in a.study.surrogate.objectives.items()}
@@ -156,7 +171,7 @@ def draw_speed_accuracy(ctx: ReportContext) -> Figure:
 def draw_resolution_comparison(ctx: ReportContext) -> Figure:
     """Bars per design point of each accuracy metric, one bar per resolution."""
     a = ctx.analysis
-    metrics = [m for m in ACCURACY if m in a.results.columns]
+    metrics = _metrics(ctx)
     points = list(a.study.points)
     fig, axes = new_figure(1, len(metrics), panel=(3.6, 3.2))
     width = 0.8 / max(len(a.resolutions), 1)
@@ -215,13 +230,16 @@ def _speed_caption(ctx: ReportContext) -> str:
 
 FIGURES: tuple[FigureSpec, ...] = (
     FigureSpec("fig2_compression_vs_gamma", "Compression ratio vs gamma (report Fig. 2)", _compression_caption,
-               lambda c: _has_runs(c) and _sampled(c) and _vs_gamma(c), draw_compression),
+               lambda c: _has_runs(c) and _sampled(c) and _vs_gamma(c) and _has_column(c, "compression_ratio"),
+               draw_compression),
     FigureSpec("fig2_compression", "Compression ratio vs the last input (report Fig. 2)", _compression_caption,
-               lambda c: _has_runs(c) and _sampled(c) and not _vs_gamma(c), draw_compression),
+               lambda c: _has_runs(c) and _sampled(c) and not _vs_gamma(c) and _has_column(c, "compression_ratio"),
+               draw_compression),
     FigureSpec("fig_resolutions", "Metrics per point and resolution",
                lambda c: (f"Measured metrics of each ({', '.join(c.analysis.study.inputs)}) point, one bar per "
                           "resolution."),
-               lambda c: _has_runs(c) and not _sampled(c), draw_resolution_comparison),
+               lambda c: _has_runs(c) and not _sampled(c) and bool(_metrics(c)), draw_resolution_comparison),
     FigureSpec("fig_speed_accuracy", "Speed vs accuracy", _speed_caption,
-               lambda c: _has_runs(c) and _cost_column(c.analysis.results) is not None, draw_speed_accuracy),
+               lambda c: _has_runs(c) and _cost_column(c.analysis.results) is not None and bool(_metrics(c)),
+               draw_speed_accuracy),
 )
