@@ -203,3 +203,15 @@ def test_robust_study_end_to_end_on_the_fake_run(tmp_path, monkeypatch):
         assert main(["report", str(out)]) == 0
     again = json.loads((out / "robust_summary.json").read_text())
     assert again["optimum"] == first["optimum"] and again["members"].keys() == first["members"].keys()
+
+
+def test_a_poorly_predicted_constraint_is_named_and_an_unfitted_objective_is_not():
+    """Only thresholded objectives count, per resolution; Q2 below POOR_Q2 (or NaN) is weak."""
+    from mps_opt.sweep.robust_run import _constraint_q2, _weak_constraints
+
+    summary = {"surface_q2": {"dh=0.05": {"front_speed_error_pct": 0.09, "front_error_pct": 0.9, "score": 0.1},
+                              "dh=0.025": {"front_speed_error_pct": float("nan"), "front_error_pct": 0.7}}}
+    q2 = _constraint_q2(summary, {"front_speed_error_pct": "< 5", "front_error_pct": "< 10"})
+    assert set(q2["dh=0.05"]) == {"front_speed_error_pct", "front_error_pct"}
+    assert _weak_constraints({"constraint_q2": q2}) == ["dh=0.025 front_speed_error_pct (Q2 nan)",
+                                                        "dh=0.05 front_speed_error_pct (Q2 0.09)"]

@@ -13,22 +13,24 @@ from mps_opt.analysis.select import pareto_front
 from mps_opt.analysis.rows import METRICS, Resolution, rows_of
 from mps_opt.study.definition import Study
 
-__all__ = ["diagnostics", "trust_notes", "standard_records", "pareto_runs", "NOISE_DOMINATED"]
+__all__ = ["diagnostics", "trust_notes", "standard_records", "pareto_runs", "NOISE_DOMINATED", "POOR_Q2"]
 
 
 NOISE_DOMINATED = 0.5
 """A surface whose fitted white noise is more than this share of its variance is called noise-dominated."""
+POOR_Q2 = 0.5
+"""Below this leave-one-out Q2 a surface is called poorly predicted: its boundary and minimum are weak evidence."""
 
 
 def trust_notes(diag: pd.DataFrame) -> list[str]:
     """Surfaces whose minimum is weak evidence: noise-dominated (noise share > NOISE_DOMINATED) or poorly
-    predicted (leave-one-out Q2 < 0.5)."""
+    predicted (leave-one-out Q2 < POOR_Q2)."""
     notes = []
     for _, r in diag.iterrows():
         why = []
         if r["noise_share"] > NOISE_DOMINATED:
             why.append(f"noise-dominated (noise share {r['noise_share']:.2f})")
-        if r["q2"] < 0.5:
+        if r["q2"] < POOR_Q2:
             why.append(f"poorly predicted (Q2 {r['q2']:.2f})")
         if why:
             notes.append(f"{r['policy']} {r['resolution']} {r['objective']}: {' and '.join(why)}")

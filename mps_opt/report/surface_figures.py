@@ -18,15 +18,13 @@ from mps_opt.report.context import FigureSpec, ReportContext
 from mps_opt.report.style import display, label_axes, mark_points, new_figure, set_value_ticks
 from mps_opt.analysis.select import parse_thresholds
 from mps_opt.analysis.study_analysis import rows_of
-from mps_opt.analysis.tables import NOISE_DOMINATED
+from mps_opt.analysis.tables import NOISE_DOMINATED, POOR_Q2
 
 __all__ = ["FIGURES", "weak_surface", "draw_field", "threshold_note"]
 
 P_LEVELS = (0.05, 0.5, 0.95)
 FEASIBLE_CMAP = ListedColormap(["#d9d9d9", "#74c476"])
 THRESHOLD_COLOURS = ("tab:red", "tab:blue", "tab:purple", "tab:orange", "tab:brown")
-POOR_Q2 = 0.5
-"""Below this leave-one-out Q2 a surface is poorly predicted (as mps_opt.analysis.tables.trust_notes)."""
 SURFACE_LEVELS = 21
 """Colour levels of a surface panel (log-spaced for log surfaces)."""
 

@@ -16,6 +16,7 @@ import tomli_w
 from mps_opt.analysis.robust import MemberSurfaces, RobustResult, combine
 from mps_opt.analysis.study_analysis import make_grid
 from mps_opt.analysis.surrogates_file import load_surrogates
+from mps_opt.analysis.tables import POOR_Q2
 from mps_opt.study.definition import StudyError
 from mps_opt.study.robust import RobustStudy, load_robust, robust_to_dict
 
@@ -80,8 +81,22 @@ def _member_inputs(r: RobustStudy, out: Path) -> tuple[list[MemberSurfaces], dic
                          "runs": int(summary.get("runs_total") or 0)
                          + int((summary.get("holdout_runs") or {}).get("runs_total") or 0),
                          "run_s": compute.get("run_s"), "cpu_s": compute.get("cpu_s"),
-                         "partial": bool(summary.get("partial"))}
+                         "partial": bool(summary.get("partial")),
+                         "constraint_q2": _constraint_q2(summary, m.study.filter)}
     return members, info
+
+
+def _constraint_q2(summary: dict, thresholds) -> dict[str, dict[str, float]]:
+    """Leave-one-out Q2 of each thresholded objective's surface per resolution (the member's primary policy),
+    from its summary: a constraint whose Q2 is below POOR_Q2 draws a boundary the data do not support."""
+    q2 = summary.get("surface_q2") or {}
+    return {res: {k: float(v) for k, v in by.items() if k in thresholds and v is not None}
+            for res, by in q2.items()}
+
+
+def _weak_constraints(info: dict) -> list[str]:
+    return [f"{res} {obj} (Q2 {q:.2f})" for res, by in sorted(info.get("constraint_q2", {}).items())
+            for obj, q in by.items() if not q >= POOR_Q2]
 
 
 def _combine_and_report(r: RobustStudy, out: Path, t0: float, mode: str) -> dict[str, Any]:
@@ -146,6 +161,17 @@ def report_text(r: RobustStudy, s: dict[str, Any]) -> str:
     lines += ["", "Distances in the unit square of the ranges; *binds*: without this member the optimum moves by more "
               "than one grid step; *cuts region*: without it the robust region is larger. Each member's own report: "
               "`<label>/report/index.md`.", ""]
+    weak = {k: _weak_constraints(m) for k, m in s["members"].items()}
+    if any(weak.values()):
+        lines.append(f"**Poorly predicted constraints** (leave-one-out Q2 below {POOR_Q2:g}: the boundary they draw "
+                     "is not supported by the runs and may be noise):")
+        for k, w in weak.items():
+            if w:
+                effect = ("it moves the optimum: do not trust it before that surface is predictable"
+                          if s["members"][k]["binds"] else "the optimum does not depend on this member "
+                          "(it does not bind), but the region it cuts may be noise")
+                lines.append(f"- `{k}`: {', '.join(w)}; {effect}.")
+        lines.append("")
     if s.get("figure"):
         lines += [f"![robust region]({s['figure']})", ""]
     lines.append(f"All members: {s['runs']} runs, {s['run_s'] / 60:.1f} min of run time.")
