@@ -14,11 +14,12 @@ STUDIES = Path(__file__).parents[1] / "studies"
 def test_the_study_crosses_width_labyrinth_and_mud_and_rotation_and_replicates_one_point():
     """2 widths x 3 labyrinths x (Newtonian + 3 yield stresses) on the plain section (a standing roller: omega is the
     scene's default, no swirl carried), 2 widths x 3 yield stresses x 3 speeds on the 2.5D section (plain gap),
-    and the default design with the 5 Pa mud twice more from jittered starts."""
+    the two labyrinths turning at 11 rad/s (2 widths x 3 yield stresses), and the default design with the 5 Pa
+    mud twice more from jittered starts."""
     from mps_opt.sweep.campaign import expand_campaign, load_campaign
 
     designs = expand_campaign(load_campaign(str(STUDIES / "seal.toml")))
-    assert len(designs) == 26 + 18
+    assert len(designs) == 26 + 18 + 12
     cfgs = [d["run_config"] for d in designs]
     assert not any(c["scene"]["swirl_force"] for c in cfgs)
     plain = [c for c in cfgs if not c["scene"]["swirl"]]
@@ -27,11 +28,16 @@ def test_the_study_crosses_width_labyrinth_and_mud_and_rotation_and_replicates_o
             for c in lattice}
     assert len(seen) == len(lattice) == 24
     assert {c["scene"]["omega"] for c in plain} == {11.0}
-    turning = [c for c in cfgs if c["scene"]["swirl"]]
+    swirl = [c for c in cfgs if c["scene"]["swirl"]]
+    assert {c["fluid"]["rheology"] for c in swirl} == {"bingham"}
+    turning = [c for c in swirl if c["scene"]["labyrinth"] == "none"]
     grid = {(c["scene"]["gap_width"], c["fluid"]["yield_stress"], c["scene"]["omega"]) for c in turning}
     assert len(grid) == len(turning) == 18
-    assert {c["scene"]["labyrinth"] for c in turning} == {"none"} and {c["fluid"]["rheology"] for c in turning} == {
-        "bingham"}
+    mazes = [c for c in swirl if c["scene"]["labyrinth"] != "none"]
+    maze_grid = {(c["scene"]["gap_width"], c["scene"]["labyrinth"], c["fluid"]["yield_stress"]) for c in mazes}
+    assert len(maze_grid) == len(mazes) == 12 and {c["scene"]["omega"] for c in mazes} == {11.0}
+    # every turning labyrinth has its plain reference turning at the same speed
+    assert {(w, t) for w, _, t in maze_grid} <= {(g[0], g[1]) for g in grid if g[2] == 11.0}
     assert {g[2] for g in grid} == {5.5, 11.0, 22.0}
     # every turning design has its standing reference among the plain runs
     assert {(g[0], g[1]) for g in grid} <= {(w, t) for w, lab, _, t in seen if lab == "none"}
@@ -142,3 +148,20 @@ def test_the_ingress_profile_is_thinned_and_keeps_the_last_sample():
     assert len(ing["t"]) <= PROFILE_POINTS and ing["t"][0] == 0.0 and ing["t"][-1] == pytest.approx(1.0)
     assert ing["cavity_inlet_crossed"][-1] == pytest.approx(8e-4) and ing["front_depth"][-1] == pytest.approx(4e-3)
     assert len({len(v) for v in ing.values()}) == 1
+
+
+def test_without_a_newtonian_mud_the_weakest_yield_stress_is_the_mud_reference():
+    """A study of yield-stress muds only still compares muds: against the lowest tau_y, with its sign."""
+    from mps_opt.report.seal_report import seal_effects
+
+    def row(tau, ingress):
+        return {"gap_width_mm": 3.0, "gap_length_mm": 15.0, "head_mm": 20.0, "labyrinth": "none",
+                "mud": f"Bingham tau_y {tau:g} Pa", "swirl_speed_m_s": 0.77, "l0_mm": 0.375, "tau_y_pa": tau,
+                "status": "ok", "seed": "", "ingress_mm2": ingress, "enters": "yes" if ingress > 0 else "no"}
+
+    table = pd.DataFrame([row(25.0, 43.2), row(5.0, 77.2), row(12.5, 65.3)])
+    e = seal_effects(table, {"abs_mm2": float("nan"), "relative": float("nan"), "points": []})
+    mud = e[e["factor"] == "mud"].set_index("level")
+    assert set(mud["reference"]) == {"Bingham tau_y 5 Pa"} and len(mud) == 2
+    assert mud.loc["Bingham tau_y 25 Pa", "difference_mm2"] == pytest.approx(43.2 - 77.2)
+    assert mud["exceeds_scatter"].all()

@@ -12,8 +12,9 @@ The scatter (seal_scatter): at every design run more than once (jittered starts,
 the ingress over its realisations, absolute and relative to their mean; the largest of each is the study's.
 
 The effects (seal_effects, report/seal_effects.csv): among the lattice-start runs, for each factor (gap width,
-labyrinth, mud) and each set of runs that differ only in it, every level's ingress minus the reference level's
-(the narrowest gap, no labyrinth, the Newtonian mud). A difference counts as real when it exceeds the threshold
+labyrinth, mud, rotation) and each set of runs that differ only in it, every level's ingress minus the reference
+level's (the narrowest gap, no labyrinth, the Newtonian mud or, without one, the lowest yield stress, the standing
+or slowest roller). A difference counts as real when it exceeds the threshold
 max(absolute scatter, relative scatter x the larger of the two ingresses, one particle volume l0^2): below one
 particle volume a flux count sees nothing, and the scatter grows with the volume that got in.
 
@@ -177,15 +178,20 @@ def seal_scatter(table: pd.DataFrame) -> dict[str, Any]:
             "relative": max((p["relative"] for p in points), default=float("nan"))}
 
 
-def _reference(factor: str, levels) -> Any:
-    levels = list(levels)
+def _reference(factor: str, grp: pd.DataFrame, col: str) -> Any:
+    """The level a factor's other levels are compared with: the narrowest gap, no labyrinth, the slowest (standing)
+    roller, and the Newtonian mud, else (a study of yield-stress muds only) the mud of lowest yield stress."""
+    levels = list(grp[col].unique())
     if factor == "gap width":
         return min(levels)
     if factor == "labyrinth":
         return "none" if "none" in levels else None
     if factor == "rotation":
         return min(levels)
-    return NEWTONIAN if NEWTONIAN in levels else None
+    if NEWTONIAN in levels:
+        return NEWTONIAN
+    tau = pd.to_numeric(grp["tau_y_pa"], errors="coerce")
+    return grp.loc[tau.idxmin(), col] if tau.notna().any() else None
 
 
 def threshold(a: float, b: float, scatter: dict, particle_mm2: float) -> float:
@@ -204,7 +210,7 @@ def seal_effects(table: pd.DataFrame, scatter: dict) -> pd.DataFrame:
         others = [c for c in DESIGN if c not in (col, "l0_mm")]
         shown = [c for c in others if base[c].nunique(dropna=False) > 1]  # what the study varies
         for fixed, grp in base.groupby(others, dropna=False):
-            ref = _reference(factor, grp[col].unique())
+            ref = _reference(factor, grp, col)
             if ref is None or (grp[col] == ref).sum() != 1 or len(grp) < 2:
                 continue
             r0 = grp[grp[col] == ref].iloc[0]
@@ -448,9 +454,14 @@ def seal_report(df: pd.DataFrame, camp, recs: dict, out: Path) -> dict[str, Any]
     figs = [f for f in (ranking_figure(table, rep), ingress_time_figure(table, recs, rep)) if f]
     lines, found = verdict(table, effects, scatter)
     shown = table[[c for c in TABLE_COLUMNS if c in table]]
+    turning = bool((pd.to_numeric(table["swirl_speed_m_s"], errors="coerce") > 0).any())
+    section = ("2D meridional section through the seal's lowest point (docs/seal.md); ingress volumes are per unit "
+               "depth of the section. " + (
+                   "Runs with a rim speed U are the 2.5D section (the swirl carried on the section): the turning "
+                   "roller's shear yields the mud in the gap; the others are a standing roller's statics."
+                   if turning else "The yield stress is intact, so the Bingham statics are a standing roller's."))
     text = [f"# {camp.name}: muddy water into a roller seal gap, design screening", "", camp.description, "",
-            "2D meridional section through the seal's lowest point (docs/seal.md): the yield stress is intact, so "
-            "the Bingham statics are a standing roller's; ingress volumes are per unit depth of the section.", "",
+            section, "",
             "## What changes ingress", "", *lines, ""]
     if "ingress_vs_time.png" not in figs:
         text += ["(No record holds the `ingress` profile: no ingress-against-time figure.)", ""]
