@@ -316,7 +316,8 @@ def _paper_adaptive() -> dict:
 
 @pytest.mark.parametrize("edit,needle", [
     (lambda s: s.update(design_size=16), "study.design_size: design 'adaptive' sizes itself"),
-    (lambda s: s.update(replicates=3), "study.replicates: design 'adaptive' runs one realisation per point"),
+    (lambda s: s.update(replicates=3) or s["set"].pop("run.seed"),  # the seed is per run under replicates
+     "study.replicates: design 'adaptive' runs one realisation per point"),
     (lambda s: s.update(design="sobol", design_size=16), "study.adaptive: only sequential designs (adaptive)"),
     (lambda s: s["adaptive"].update(max_runs=5), "study.adaptive.max_runs = 5: expected a whole number in 18..1024"),
     (lambda s: s["adaptive"].update(initial_boundary="corner"),
@@ -329,14 +330,16 @@ def test_bad_adaptive_studies_are_refused(edit, needle):
         parse_study(data)
 
 
-def test_shipped_paper_adaptive_is_the_binding_paper_study_with_an_adaptive_design():
-    """paper-adaptive: the paper study's square and resolutions with paper-binding's thresholds, score and runs
-    (the grid it is measured against), an adaptive design instead of the replicated grid."""
-    paper, binding, adaptive = load_study("paper"), load_study("paper-binding"), load_study("paper-adaptive")
+def test_shipped_paper_adaptive_is_the_seeded_paper_study_with_an_adaptive_design():
+    """paper-adaptive: the paper study's square and resolutions with paper-seeded's thresholds, score and runs
+    (every run jittered with seed 1: the grid it is measured against, point for point), an adaptive design instead
+    of the grid."""
+    paper, seeded, adaptive = load_study("paper"), load_study("paper-seeded"), load_study("paper-adaptive")
     assert adaptive.design == "adaptive" and adaptive.adaptive.max_runs == 30 and adaptive.dh == paper.dh
+    assert seeded.dh == paper.dh and adaptive.set["run.seed"] == 1
     assert [(a.key, a.lo, a.hi) for a in adaptive.axes] == [(a.key, a.lo, a.hi) for a in paper.axes]
-    assert (adaptive.filter, adaptive.select.score, adaptive.select.rule, adaptive.set) == \
-        (binding.filter, binding.select.score, binding.select.rule, binding.set)
+    assert (adaptive.filter, adaptive.select.score, adaptive.select.rule, adaptive.set, adaptive.surrogate) == \
+        (seeded.filter, seeded.select.score, seeded.select.rule, seeded.set, seeded.surrogate)
     assert len(expand(adaptive)) == 18 * len(paper.dh)  # 4 corners + 4 edge midpoints + 10 Sobol' points
     assert parse_study(study_to_dict(adaptive), "round trip") == adaptive
 
