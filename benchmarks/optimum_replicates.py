@@ -23,6 +23,7 @@ import numpy as np
 from scipy import stats
 
 from mps_opt import SOLVER_VERSION
+from mps_opt.analysis.replicates import summarise
 from mps_opt.run import run_record
 from mps_opt.runs.driver import run_designs
 from mps_opt.runs.pool import study_executor
@@ -48,16 +49,6 @@ def _column(df, name: str) -> str:
         if col in df:
             return col
     raise KeyError(f"results table has no column {name!r}")
-
-
-def interval(x: np.ndarray) -> tuple[float, float, float]:
-    """(mean, low, high): the mean and its 95 % Student-t interval (nan bounds below 2 values)."""
-    x = x[np.isfinite(x)]
-    m = float(x.mean()) if len(x) else float("nan")
-    if len(x) < 2:
-        return m, float("nan"), float("nan")
-    half = float(stats.t.ppf(0.975, len(x) - 1) * x.std(ddof=1) / np.sqrt(len(x)))
-    return m, m - half, m + half
 
 
 def welch(a: np.ndarray, b: np.ndarray) -> dict:
@@ -115,8 +106,8 @@ def main(argv: list[str] | None = None) -> int:
         entry = {"point": dict(zip(study.inputs, pt)), "ok": int(ok.sum()), "diverged": int((rows["status"] == "diverged").sum())}
         for name in objectives:
             x = rows.loc[ok, _column(df, name)].to_numpy(float)
-            m, lo, hi = interval(x)
-            entry[name] = {"mean": m, "low": lo, "high": hi, "values": x.tolist()}
+            est = summarise(x)  # mean and its 95 % Student-t interval (nan bounds below 2 values)
+            entry[name] = {"mean": est.mean, "low": est.lo, "high": est.hi, "values": x.tolist()}
             if name in thresholds:
                 entry[name]["share_meeting"] = float(np.mean(thresholds[name].satisfied(x))) if len(x) else 0.0
         scores.append(rows.loc[ok, _column(df, score)].to_numpy(float))

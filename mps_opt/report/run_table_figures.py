@@ -122,9 +122,8 @@ def draw_compression(ctx: ReportContext) -> Figure:
 def _metrics(ctx: ReportContext) -> list[str]:
     """The accuracy metrics the runs figures show: the still-water ones the runs table holds, else the study's
     own fitted objectives (a rotating or dam-break study records none of the still-water metrics)."""
-    cols = ctx.analysis.results.columns
     return ([m for m in ACCURACY if _has_column(ctx, m)]
-            or [m for m in ctx.analysis.study.surrogate.objectives if m in cols and _has_column(ctx, m)])
+            or [m for m in ctx.analysis.study.surrogate.objectives if _has_column(ctx, m)])
 
 
 def _has_column(ctx: ReportContext, name: str) -> bool:
