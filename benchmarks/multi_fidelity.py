@@ -105,6 +105,12 @@ def main(argv: list[str] | None = None) -> int:
             mask &= (z < zt) if t.op == "<" else (z > zt)
         return mask
 
+    try:
+        counts = [int(v) for v in args.fine_counts.split(",")]
+    except ValueError:
+        ap.error(f"--fine-counts {args.fine_counts!r}: expected whole numbers separated by commas")
+    if any(not 3 <= n <= len(fine) for n in counts):
+        ap.error(f"--fine-counts {args.fine_counts}: each count in 3..{len(fine)} (the study's nested fine runs)")
     Xc, Xf_all = coarse[inputs].to_numpy(float), fine[inputs].to_numpy(float)
     bad_c, bad_f = (coarse["status"] != "ok").to_numpy(), (fine["status"] != "ok").to_numpy()
     coarse_fits = {t.objective: _fit(Xc, coarse[t.objective].to_numpy(float), bad_c, t.objective, study)
@@ -119,7 +125,7 @@ def main(argv: list[str] | None = None) -> int:
           f"{len(held)} held out); reference: the fine-only fit to all {len(fine)} fine runs, feasible "
           f"{100 * ref.mean():.1f} % of the square")
     print("n_f | model | IoU with the reference | held-out Q2 " + " / ".join(t.objective for t in thresholds))
-    for n_f in [int(v) for v in args.fine_counts.split(",")]:
+    for n_f in counts:
         pick = maximin_subset(unit, n_f)
         Xf = Xf_all[pick]
         for model_name in ("fine-only", "co-Kriging"):
