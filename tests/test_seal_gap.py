@@ -26,6 +26,7 @@ from mps_opt.scenes.zones import ZONES, Sample
 
 SEAL = SCENES["seal_gap"]
 NEWTONIAN = {"fluid.rheology": "newtonian", "fluid.yield_stress": 0.0}
+STANDING = {"scene.omega": 0.0}  # the truth checks are a standing roller's statics (the plain section)
 
 
 def run(overrides):
@@ -82,6 +83,8 @@ def test_refused_settings_name_the_field():
         resolve("seal_gap", {"scene.swirl": True, "scene.swirl_force": True})
     with pytest.raises(ConfigError, match="fluid.viscosity_scheme = 'explicit'.*allowed 'implicit'"):
         resolve("seal_gap", {"scene.swirl": True, "fluid.viscosity_scheme": "explicit", **NEWTONIAN})
+    with pytest.raises(ConfigError, match=r"scene.omega = 11 \(scene.swirl unset.*'implicit' \(or scene.swirl = false"):
+        resolve("seal_gap", {"fluid.viscosity_scheme": "explicit", **NEWTONIAN})
     with pytest.raises(ConfigError, match="scene.labyrinth_count"):
         resolve("seal_gap", {"scene.labyrinth": "grooves", "scene.labyrinth_count": 10})
     with pytest.raises(ConfigError, match="scene.labyrinth_depth"):
@@ -237,7 +240,7 @@ def test_snapshots_carry_where_each_particle_started(tmp_path):
 @pytest.fixture(scope="module")
 def vessels():
     """Newtonian mud (the default mud without its yield stress, nu = 4.5e-5 m^2/s) under the bath, 0.5 s."""
-    return run({**NEWTONIAN, "fluid.nu": 4.5e-5, "run.end_time": 0.5})
+    return run({**NEWTONIAN, **STANDING, "fluid.nu": 4.5e-5, "run.end_time": 0.5})
 
 
 def test_communicating_vessels_fill_the_cavity_to_the_common_level(vessels):
@@ -266,7 +269,7 @@ def test_nothing_enters_a_gap_above_the_bath_level():
     """With the bath level 2 l0 below the gap's floor (head = -(w/2 + 2 l0)) the bath is still water in a tank:
     no particle crosses the gap's entrance plane, the front stays at 0 and the cavity dry; volume within 2 %."""
     l0 = 0.003 / 8
-    r = run({**NEWTONIAN, "fluid.nu": 4.5e-5, "scene.head": -(0.0015 + 2 * l0), "run.end_time": 0.15})
+    r = run({**NEWTONIAN, **STANDING, "fluid.nu": 4.5e-5, "scene.head": -(0.0015 + 2 * l0), "run.end_time": 0.15})
     m = r.metrics
     assert m["entrance_crossed_volume"] == 0.0 and m["front_depth_max"] == 0.0 and m["cavity_volume_final"] == 0.0
     assert abs(m["final_volume_ratio"] - 1.0) <= 0.02
@@ -282,7 +285,7 @@ def test_bingham_mud_below_the_static_criterion_stays_out():
     w X / (2 m) = 0.14 mm/s, 0.035 mm over the run. "Does not enter": the front stays under x_s over the whole run
     and no volume reaches the cavity. (Measured: the mud bulges 0.8 mm into the gap and stops; the entrance, where
     the bath itself must yield, holds it before the gap does; docs/seal.md.)"""
-    r = run({"scene.static_ratio": 0.4, "run.end_time": 0.25})
+    r = run({**STANDING, "scene.static_ratio": 0.4, "run.end_time": 0.25})
     m, info = r.metrics, r.info
     assert info["static_ratio"] == pytest.approx(0.4) and info["static_stop_m"] == pytest.approx(0.006)
     assert m["front_depth_max"] < info["static_stop_m"], m["front_depth_max"]
@@ -295,7 +298,7 @@ def test_bingham_mud_above_the_static_criterion_enters_the_cavity():
     the entrance, where the bath must yield, costs at most about (2 + pi) tau_y (a plastic punch), which lowers
     the effective S by (2 + pi) w / (2 L) = 0.5 to 2.5, still > 1. The front reaches the cavity (within l0 of L)
     and mud crosses into it (at least 10 particle volumes). Volume within 2 %."""
-    r = run({"scene.static_ratio": 3.0, "run.end_time": 0.25})
+    r = run({**STANDING, "scene.static_ratio": 3.0, "run.end_time": 0.25})
     m, info = r.metrics, r.info
     l0 = info["l0"]
     assert m["front_depth_max"] >= info["gap_length_m"] - l0
@@ -353,7 +356,7 @@ def test_a_run_ends_when_its_ingress_has_been_steady_for_two_windows():
     """scene.stop_when_steady: a stiff mud (S = 0.4) stops in the gap at once; the run ends as soon as the rule has
     held for 2 windows T (T = 10 % of the 0.4 s end time), status ok with the reason recorded, and measures the
     same front as the full run (within l0); with the stop off it runs to the end."""
-    over = {"scene.dh": 0.25, "scene.static_ratio": 0.4, "run.end_time": 0.4}
+    over = {**STANDING, "scene.dh": 0.25, "scene.static_ratio": 0.4, "run.end_time": 0.4}
     early = run(over)
     full = run({**over, "scene.stop_when_steady": False})
     stop = early.info["stopped_early"]
@@ -363,6 +366,25 @@ def test_a_run_ends_when_its_ingress_has_been_steady_for_two_windows():
     assert early.metrics["ingress_steady_time_s"] <= stop["time_s"] - 2 * T + 1e-9
     assert "stopped_early" not in full.info and full.timings["simulated_s"] >= 0.4 - 1e-9
     assert early.metrics["front_depth_final"] == pytest.approx(full.metrics["front_depth_final"], abs=early.info["l0"])
+
+
+@pytest.mark.parametrize("over, carried", [
+    ({}, True),                                            # the default: the roller turns at 11 rad/s
+    ({"scene.omega": 22.0}, True),
+    ({"scene.omega": 0.0}, False),                         # a standing roller: the plain section
+    ({"scene.swirl": False}, False),                       # the plain section asked for
+    ({"scene.swirl_force": True}, False),                  # the stand-in force is for the plain section
+    ({"scene.omega": 0.0, "scene.swirl": True}, True),     # asked for: walls hold w = 0
+    ({"scene.dim": 3}, True),                              # the slab carries it itself
+])
+def test_a_turning_roller_is_the_2p5d_section_unless_told_otherwise(over, carried):
+    """scene.swirl unset: the 2D section carries the swirl whenever the roller turns (omega > 0) and the stand-in
+    swirl_force is off, so a user who sets a speed gets a turning roller; the record says which (swirl_carried),
+    and the built scene has the turning walls (SceneSetup.swirl) exactly when the 2D section carries it."""
+    cfg = resolve("seal_gap", {"scene.dh": 0.25, **over})
+    assert SEAL.case(cfg)["swirl_carried"] is carried
+    if cfg.scene.dim == 2:
+        assert (SEAL.build(cfg).swirl is not None) is carried
 
 
 def test_the_default_run_is_seven_revolutions():
@@ -386,7 +408,7 @@ def test_swirl_is_passive_for_a_newtonian_mud_and_the_roller_drives_it(tmp_path,
     from mps_opt.scenes.seal_slab import roller_mask
 
     over = {"scene.dh": 0.25, "run.end_time": 0.06, "run.threads": 1, "scene.labyrinth": labyrinth, **NEWTONIAN}
-    plain = run(over)
+    plain = run({**over, "scene.swirl": False})
     cfg = resolve("seal_gap", {**over, "scene.swirl": True})
     turning = simulate(cfg, tmp_path)
     assert turning.status == "ok", turning.reason
@@ -410,7 +432,7 @@ def test_the_swirl_lets_a_bingham_mud_in_that_the_static_section_holds_out():
     and no plug can hold the head (the 3D slab shows it, docs/seal.md). The plain section stops the front inside
     the gap and the cavity stays dry; the 2.5D section lets the mud through to the cavity within the same 0.1 s."""
     over = {"scene.dh": 0.25, "run.end_time": 0.1, "fluid.yield_stress": 12.5, "scene.stop_when_steady": False}
-    plain, turning = run(over), run({**over, "scene.swirl": True})
+    plain, turning = run({**over, "scene.swirl": False}), run({**over, "scene.swirl": True})
     assert plain.info["static_ratio"] > 1.0
     L = plain.info["gap_length_m"]
     assert plain.metrics["front_depth_final"] < L - plain.info["l0"]

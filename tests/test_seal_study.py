@@ -11,15 +11,15 @@ import pytest
 STUDIES = Path(__file__).parents[1] / "studies"
 
 
-def test_the_study_crosses_width_labyrinth_and_mud_and_rotation_and_replicates_one_point():
-    """2 widths x 3 labyrinths x (Newtonian + 3 yield stresses) on the plain section (a standing roller: omega is the
-    scene's default, no swirl carried), 2 widths x 3 yield stresses x 3 speeds on the 2.5D section (plain gap),
-    the two labyrinths turning at 11 rad/s (2 widths x 3 yield stresses), and the default design with the 5 Pa
-    mud twice more from jittered starts."""
+def test_the_study_crosses_width_labyrinth_mud_and_rotation_and_replicates_a_standing_and_a_turning_point():
+    """2 widths x 3 labyrinths x (Newtonian + 3 yield stresses) on the plain section (a standing roller: omega = 0, so
+    the unset scene.swirl carries none), 2 widths x 3 yield stresses x 3 speeds on the 2.5D section (plain gap),
+    the two labyrinths turning at 11 rad/s (2 widths x 3 yield stresses), the default design with the 5 Pa
+    mud twice more from jittered starts, and one turning design (3 mm, plain, 12.5 Pa, 11 rad/s) likewise."""
     from mps_opt.sweep.campaign import expand_campaign, load_campaign
 
     designs = expand_campaign(load_campaign(str(STUDIES / "seal.toml")))
-    assert len(designs) == 26 + 18 + 12
+    assert len(designs) == 26 + 18 + 12 + 2
     cfgs = [d["run_config"] for d in designs]
     assert not any(c["scene"]["swirl_force"] for c in cfgs)
     plain = [c for c in cfgs if not c["scene"]["swirl"]]
@@ -27,13 +27,13 @@ def test_the_study_crosses_width_labyrinth_and_mud_and_rotation_and_replicates_o
     seen = {(c["scene"]["gap_width"], c["scene"]["labyrinth"], c["fluid"]["rheology"], c["fluid"]["yield_stress"])
             for c in lattice}
     assert len(seen) == len(lattice) == 24
-    assert {c["scene"]["omega"] for c in plain} == {11.0}
+    assert {c["scene"]["omega"] for c in plain} == {0.0} and {c["scene"]["swirl"] for c in plain} == {None}
     swirl = [c for c in cfgs if c["scene"]["swirl"]]
     assert {c["fluid"]["rheology"] for c in swirl} == {"bingham"}
-    turning = [c for c in swirl if c["scene"]["labyrinth"] == "none"]
+    turning = [c for c in swirl if c["scene"]["labyrinth"] == "none" and c["run"]["seed"] is None]
     grid = {(c["scene"]["gap_width"], c["fluid"]["yield_stress"], c["scene"]["omega"]) for c in turning}
     assert len(grid) == len(turning) == 18
-    mazes = [c for c in swirl if c["scene"]["labyrinth"] != "none"]
+    mazes = [c for c in swirl if c["scene"]["labyrinth"] != "none" and c["run"]["seed"] is None]
     maze_grid = {(c["scene"]["gap_width"], c["scene"]["labyrinth"], c["fluid"]["yield_stress"]) for c in mazes}
     assert len(maze_grid) == len(mazes) == 12 and {c["scene"]["omega"] for c in mazes} == {11.0}
     # every turning labyrinth has its plain reference turning at the same speed
@@ -42,9 +42,14 @@ def test_the_study_crosses_width_labyrinth_and_mud_and_rotation_and_replicates_o
     # every turning design has its standing reference among the plain runs
     assert {(g[0], g[1]) for g in grid} <= {(w, t) for w, lab, _, t in seen if lab == "none"}
     seeded = [c for c in cfgs if c["run"]["seed"] is not None]
-    assert sorted(c["run"]["seed"] for c in seeded) == [1, 2]
-    point = {(c["scene"]["gap_width"], c["scene"]["labyrinth"], c["fluid"]["yield_stress"]) for c in seeded}
-    assert point == {(0.003, "none", 5.0)}
+    assert sorted(c["run"]["seed"] for c in seeded) == [1, 1, 2, 2]
+    point = {(c["scene"]["gap_width"], c["scene"]["labyrinth"], c["fluid"]["yield_stress"], c["scene"]["omega"],
+              bool(c["scene"]["swirl"])) for c in seeded}
+    assert point == {(0.003, "none", 5.0, 0.0, False), (0.003, "none", 12.5, 11.0, True)}
+    # each replicated point also runs from the lattice start
+    assert all(any(c["run"]["seed"] is None and all(c[s][k] == r[s][k] for s, k in
+                   (("scene", "gap_width"), ("scene", "labyrinth"), ("scene", "omega"), ("fluid", "yield_stress")))
+                   for c in cfgs) for r in seeded)
     assert {c["scene"]["dh"] for c in cfgs} == {0.125} and {c["run"]["end_time"] for c in cfgs} == {1.0}
 
 
@@ -79,7 +84,7 @@ def test_quick_study_lets_newtonian_mud_in_and_holds_mud_below_the_static_criter
         assert r["status"] == "ok", r["reason"]
         recs[str(k)] = r
         rows.append({"key": str(k), "status": r["status"], **design["labels"]})
-    by = {(r["info"]["yield_stress_pa"], r["seed"], r["config"]["scene"]["swirl"]): r for r in recs.values()}
+    by = {(r["info"]["yield_stress_pa"], r["seed"], r["info"]["swirl_carried"]): r for r in recs.values()}
     newt, mud5, held, rep = by[(0.0, None, False)], by[(5.0, None, False)], by[(64.0, None, False)], by[(5.0, 1, False)]
     turning = by[(5.0, None, True)]
     for r in recs.values():

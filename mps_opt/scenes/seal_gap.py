@@ -9,11 +9,12 @@ rho, fluid.yield_stress of the regularised Bingham law with the implicit viscous
 scene.static_ratio sets the yield stress from the static criterion instead.
 
 What rotation means here: the roller turns about the x axis, out of this plane, so its wall velocity in the plane is
-zero; the swirl of the mud in the gap is not represented. It enters the model only through the optional centrifugal body
-force of that swirl (scene.swirl_force) and through the numbers reported in the record's info (case()): rim speed,
-Reynolds and Froude numbers, and the Bingham number Bn = tau_y w / (mu_p U), which tells the apparent viscosity
-mu_p (1 + Bn) of a mud the swirl has yielded, a mechanism this section cannot show (scene.swirl = true carries it:
-scenes.seal_swirl).
+zero. With the roller turning (omega > 0) the section is by default the 2.5D section (scene.swirl unset = on;
+scenes.seal_swirl), which carries the mud's circumferential velocity, the swirl the roller drags along, and its shear,
+which yields a Bingham mud in the gap. scene.swirl = false gives the plain section, whose roller stands whatever
+omega says (the swirl dropped; it then enters only through the optional centrifugal stand-in scene.swirl_force). The
+record's info (case()) gives the rim speed, the Reynolds and Froude numbers and the Bingham number
+Bn = tau_y w / (mu_p U), and says whether the model carries the swirl (swirl_carried).
 
 scene.dim = 3 is the check of that section: the same section extruded into a slab periodic along the circumference, the
 roller's surfaces sliding at the rim speed (scenes.seal_slab), so the swirl and its shear are carried. Metrics: the
@@ -68,7 +69,8 @@ class SealGapParams:
     labyrinth_depth: float = param(0.0015, lo=0.0, hi=0.02, lo_open=True, unit="m",
                                    doc="steps: radial rise of each step; grooves: depth and width of each groove")
     omega: float = param(11.0, lo=0.0, hi=1000.0, unit="rad/s",
-                         doc="roller speed (11 rad/s: 4 km/h on a 0.1 m tread radius); in 2D only through "
+                         doc="roller speed (11 rad/s: 4 km/h on a 0.1 m tread radius); 0 = a standing roller; "
+                             "in 2D carried by the 2.5D section (scene.swirl), on the plain section only through "
                              "swirl_force and the reported numbers")
     gap_radius: float = param(0.07, lo=0.005, hi=2.0, unit="m", doc="radius of the gap's centre line from the axis")
     swirl_force: bool = param(False, choices=(True, False),
@@ -84,9 +86,11 @@ class SealGapParams:
     stop_when_steady: bool = param(True, choices=(True, False),
                                    doc="end the run once the ingress has been steady (scenes.ingress_metrics) for "
                                        "2 windows T, instead of running to the end time")
-    swirl: bool = param(False, choices=(True, False),
-                        doc="2D: the 2.5D section, which also carries the mud's circumferential velocity (the swirl "
-                            "the roller drags along at omega R, its shear yielding a Bingham mud; scenes.seal_swirl)")
+    swirl: bool | None = param(None, choices=(True, False), optional=True,
+                               doc="2D: true = the 2.5D section, which also carries the mud's circumferential velocity "
+                                   "(the swirl the roller drags along at omega R, its shear yielding a Bingham mud; "
+                                   "scenes.seal_swirl); false = the plain section, a standing roller whatever omega "
+                                   "says; unset = true when the roller turns (omega > 0) and swirl_force is off")
     slab_layers: int = param(11, lo=4, hi=64, doc="3D: the slab's length along the circumference in l0 (periodic; "
                                                   "at least 3 neighbour-list radii, 11 at the kernel defaults)")
 
@@ -145,7 +149,7 @@ class SealGapScene:
         p, f = cfg.scene, cfg.fluid
         if p.dim == 3:
             self._check_slab(cfg)
-        if p.swirl:
+        if section_swirl(p):
             self._check_swirl(cfg)
         layout = self.layout(cfg)
         l0 = self.spacing(cfg, layout)
@@ -186,11 +190,13 @@ class SealGapScene:
         p = cfg.scene
         if p.dim != 2:
             raise ConfigError("scene.swirl = true with scene.dim = 3: the slab carries the swirl itself; allowed "
-                              "scene.swirl = false in 3D")
+                              "scene.swirl = false or unset in 3D")
         _carries_swirl(p, "scene.swirl = true")
         if cfg.fluid.viscosity_scheme != "implicit":
-            raise ConfigError(f"scene.swirl = true with fluid.viscosity_scheme = {cfg.fluid.viscosity_scheme!r}: the "
-                              "swirl is diffused by the implicit viscous step; allowed 'implicit'")
+            given = "scene.swirl = true" if p.swirl else f"scene.omega = {p.omega:g} (scene.swirl unset: 2.5D section)"
+            raise ConfigError(f"{given} with fluid.viscosity_scheme = {cfg.fluid.viscosity_scheme!r}: the swirl is "
+                              "diffused by the implicit viscous step; allowed 'implicit' (or scene.swirl = false: a "
+                              "standing roller's section)")
 
     def case(self, cfg) -> dict:
         """The design's sizes and non-dimensional numbers (for the record's info; docs/seal.md)."""
@@ -215,7 +221,7 @@ class SealGapScene:
                 "poiseuille_q_m2_s": w**3 * g * lay.exit_head / (12.0 * nu * Lp) if nu > 0 else inf,
                 "fill_time_s": 12.0 * nu * Lp / (g * w**3 * k),
                 "swirl_accel_m_s2": (0.5 * p.omega) ** 2 * p.gap_radius, "swirl_force": p.swirl_force,
-                "swirl_carried": p.swirl or p.dim == 3}
+                "swirl_carried": section_swirl(p) or p.dim == 3}
 
     def scene_file(self, cfg):
         """(SceneFile, SealLayout, l0 in m) of cfg's design: the shipped file with its bodies, bath, zones and
@@ -249,7 +255,7 @@ class SealGapScene:
                                           x0=0.0, x1=lay.gap_length)
         scene.info.update(self.case(cfg))
         scene.info["bath_level_m"] = lay.level
-        if p.swirl:
+        if section_swirl(p):
             scene = swirl_section(scene, lay, p.omega * p.gap_radius)
         if p.dim == 3:
             from ..kernel.weights import lattice_constants  # numba: not at import (configs are checked without it)
@@ -258,6 +264,14 @@ class SealGapScene:
             scene = slab_scene(scene, cfg, lay, l0, p.omega * p.gap_radius,
                                (re, lattice_constants(cfg.kernel.re_number_density, 3, l0).n0))
         return scene
+
+
+def section_swirl(p) -> bool:
+    """Whether the 2D section carries the swirl (the 2.5D section, scenes.seal_swirl): scene.swirl as given; unset,
+    when the roller turns (omega > 0) and swirl_force, the stand-in for a section without the swirl, is off."""
+    if p.swirl is not None:
+        return bool(p.swirl)
+    return p.dim == 2 and p.omega > 0.0 and not p.swirl_force
 
 
 def _carries_swirl(p, model: str) -> None:
