@@ -212,6 +212,35 @@ def test_the_default_two_input_start_is_the_corners_and_edge_midpoints_then_sobo
         DESIGNS["sobol"].build(AXES, 10, 3, None)
 
 
+def test_the_stop_rule_reads_the_mean_surfaces_so_a_noisy_objective_can_converge():
+    """The disc with run-to-run scatter on its constraint (g + 0.1 u, u the sine hash in [-0.5, 0.5): std
+    0.1 / sqrt(12) = 0.029): P(a new run meets g < 0) stays uncertain over the band |g| < 1.645 x 0.029 round the
+    circle whatever the runs (analytic share 2 pi r x 2 x 0.0475 / |grad g| / 4 = 0.075 at r = sqrt(0.5)), so a
+    stop rule on it never fires below that; the rule reads P(the mean surface meets it) instead, which the runs
+    settle. At tolerance 0.05 the design stops converged within 40 points (measured 30), with the disc (IoU >=
+    0.95, measured 0.978) and the optimum (within 0.05, measured 0.02); on its last fit the run-level share is
+    still above the tolerance (measured 0.093) and the mean-surface share below it."""
+    from mps_opt.analysis.select import p_feasible
+
+    def noisy_circle(p):
+        return {"g": p[0] ** 2 + p[1] ** 2 - 0.5 + 0.1 * _scatter(p), "f": (p[0] - 1.0) ** 2 + (p[1] - 1.0) ** 2}
+
+    settings = dataclasses.replace(SETTINGS, max_runs=40, uncertain_tolerance=0.05)
+    steps, observed = run_design(noisy_circle, settings)
+    last = steps[-1]
+    assert last.stop.startswith("converged") and last.observed <= 40, last.stop
+    assert iou_of(AXES, CRITERIA, observed, lambda x0, x1: x0**2 + x1**2 <= 0.5) >= 0.95
+    assert math.dist(last.optimum, OPTIMUM) <= 0.05, last.optimum
+    fit = _fit(AXES, CRITERIA, _table(observed, CRITERIA.resolutions))
+    grid = _grid(AXES, 101)
+
+    def share(noise):
+        p = p_feasible(fit.surfaces["r"], CRITERIA.thresholds, grid, noise=noise)
+        return float(np.mean((p > 0.05) & (p < 0.95)))
+
+    assert share(noise=True) > settings.uncertain_tolerance > share(noise=False)
+
+
 UNIT = (Axis("x0", "x0", 0.0, 1.0), Axis("x1", "x1", 0.0, 1.0))
 
 

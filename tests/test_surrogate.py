@@ -147,3 +147,24 @@ def test_divergence_classifier_constant_and_gp() -> None:
     clf = divergence_classifier(X, X[:, 0] > 0.7, n_restarts=0)
     p = clf.predict_proba_stable(q)
     assert p[0] > 0.7 and p[1] < 0.3
+
+
+def test_mean_surface_std_leaves_the_run_noise_out_and_replicates_shrink_it() -> None:
+    """predict_latent(noise=False) is the std of the mean surface: its variance is the run's (noise=True) minus
+    the fitted white-noise variance, exactly; the fitted noise recovers the data's (0.05, within 30 %); and at a
+    point run n times the mean's variance is at most noise / n (with fixed hyperparameters the posterior given
+    those n runs alone has variance (1/prior + n/noise)^-1 < noise / n, and the other runs only lower it), while
+    a new run's std never falls below the noise std."""
+    rng = np.random.default_rng(5)
+    base = _design(20, seed=4)
+    reps = 6
+    X = np.repeat(base, reps, axis=0)
+    y = X[:, 0] + 0.5 * X[:, 1] ** 2 + 0.05 * rng.standard_normal(len(X))
+    surf = fit_surface(X, y, SurfaceSpec("f", diverged_policy="mask"), n_restarts=1)
+    noise_var = surf.noise_level * surf.y_scale**2
+    assert np.sqrt(noise_var) == pytest.approx(0.05, rel=0.3)
+    _, run_std = surf.predict_latent(base)
+    _, mean_std = surf.predict_latent(base, noise=False)
+    assert np.allclose(mean_std**2, run_std**2 - noise_var, rtol=1e-9, atol=1e-15)
+    assert np.all(mean_std**2 <= noise_var / reps * (1 + 1e-6))
+    assert np.all(run_std >= np.sqrt(noise_var) * (1 - 1e-9))

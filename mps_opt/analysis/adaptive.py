@@ -34,7 +34,10 @@ exist -> fit -> the same next batch -> ... until a batch has no records yet.
   points differ. A term that is zero everywhere, or surfaces that cannot be fitted, give the candidate farthest
   from every run (maximin).
 * Stop: ``max_runs`` points observed; or the uncertain share of the domain (nodes of the select grid, 101 x 101
-  for two inputs, with 0.05 < P(feasible) < 0.95) below ``uncertain_tolerance`` and the predicted optimum
+  for two inputs, with 0.05 < P(feasible) < 0.95, P of the mean surfaces: the fitted white noise left out of
+  sigma, Surface.predict_latent(noise=False), since a run's own scatter is not something more runs remove and
+  with it the share of a noisy objective never falls below the band its noise spans) below
+  ``uncertain_tolerance`` and the predicted optimum
   (select.choose_optimum with the study's rule, on that grid) moved less than ``optimum_tolerance`` (unit cube of
   the ranges) over each of the last two batches.
 """
@@ -327,7 +330,7 @@ def _read_state(axes: Sequence[Axis], criteria: Criteria, fit: _Fit) -> _State:
     grid = _grid(axes, criteria.grid)
     pts = grid_points(grid)
     shape = np.shape(grid[0])
-    probs, masks, scores = {}, {}, {}
+    probs, known, masks, scores = {}, {}, {}, {}
     for res in criteria.resolutions:
         by, clf = fit.surfaces[res], fit.stability[res]
         mask = feasible_mask(by, criteria.thresholds, grid)
@@ -335,9 +338,10 @@ def _read_state(axes: Sequence[Axis], criteria: Criteria, fit: _Fit) -> _State:
             mask &= clf.predict_proba_stable(pts).reshape(shape) >= 0.5
         masks[res] = mask
         probs[res] = p_feasible(by, criteria.thresholds, grid, p_stable=clf)
+        known[res] = p_feasible(by, criteria.thresholds, grid, p_stable=clf, noise=False)
         if criteria.score is not None:
             scores[res] = by[criteria.score].predict(pts)[0].reshape(shape)
-    joint = np.prod(np.stack(list(probs.values())), axis=0)
+    joint = np.prod(np.stack(list(known.values())), axis=0)  # of the mean surfaces: more runs settle it
     lo, hi = UNCERTAIN_BAND
     share = float(np.mean((joint > lo) & (joint < hi)))
     names = tuple(a.name for a in axes)

@@ -81,10 +81,11 @@ def feasible_mask(
 
 
 def _p_threshold(
-    surface: SurfaceLike, t: Threshold, pts: NDArray[np.float64]
+    surface: SurfaceLike, t: Threshold, pts: NDArray[np.float64], noise: bool = True
 ) -> NDArray[np.float64]:
-    """Phi((t - mu)/sigma) for '<' (survival for '>') in the surface's latent space."""
-    mu, sigma = surface.predict_latent(pts)
+    """Phi((t - mu)/sigma) for '<' (survival for '>') in the surface's latent space; noise=False: sigma of the
+    mean surface (Surface.predict_latent)."""
+    mu, sigma = surface.predict_latent(pts) if noise else surface.predict_latent(pts, noise=False)
     value = float(np.asarray(surface.to_latent(t.value)))
     with np.errstate(divide="ignore", invalid="ignore"):
         z = (value - mu) / np.maximum(sigma, np.finfo(float).tiny)
@@ -97,18 +98,21 @@ def p_feasible(
     thresholds: Mapping[str, Any] | Sequence[Threshold],
     grid: Grid,
     p_stable: StabilityLike | ArrayLike | None = None,
+    noise: bool = True,
 ) -> NDArray[np.float64]:
     """P(all thresholds met [and run stable]) on the grid.
 
     Assumes the objectives' GP posteriors (and the stability classifier) are independent, so the
     joint probability is the product of the marginals Phi((t - mu)/sigma); thresholds of log
     surfaces are transformed to log space so the Gaussian latent posterior is used exactly.
+    noise=True: P(a new run there meets them), the fitted run-to-run noise included; noise=False: P(the mean
+    surfaces meet them), which more runs settle (the adaptive stop rule's).
     """
     pts = grid_points(grid)
     shape = np.shape(grid[0])
     prob = np.ones(pts.shape[0])
     for t in _as_thresholds(thresholds):
-        prob *= _p_threshold(_surface_for(surfaces_by_objective, t), t, pts)
+        prob *= _p_threshold(_surface_for(surfaces_by_objective, t), t, pts, noise)
     if p_stable is not None:
         prob *= _stability_on_grid(p_stable, pts, shape).ravel()
     return prob.reshape(shape)

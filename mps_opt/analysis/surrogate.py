@@ -130,10 +130,17 @@ class Surface:
         """Names of the inputs, in column order of X."""
         return self.space.names
 
-    def predict_latent(self, Xq: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """GP posterior mean and std in the fitted space (log space for log surfaces); Xq in input units."""
+    def predict_latent(self, Xq: ArrayLike, noise: bool = True) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """GP posterior mean and std in the fitted space (log space for log surfaces); Xq in input units.
+
+        noise=True: the std of a new run's value (the fitted white noise included, as sklearn's predict gives it);
+        noise=False: the std of the mean surface itself, which more runs shrink (R&W 2006 eq. 2.24 without the
+        noise variance)."""
         mu, sigma = self.gp.predict(self.space.to_unit(Xq), return_std=True)
-        return np.asarray(mu, dtype=float), np.asarray(sigma, dtype=float)
+        sigma = np.asarray(sigma, dtype=float)
+        if not noise:
+            sigma = np.sqrt(np.maximum(sigma**2 - self.noise_level * self.y_scale**2, 0.0))
+        return np.asarray(mu, dtype=float), sigma
 
     def predict(self, Xq: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Mean and std in objective units.

@@ -6,7 +6,8 @@
     initial_boundary = "corners_edges"  # boundary points of the ranges before those (default by d, below)
     batch_size = 2             # points added per batch (default 2)
     max_runs = 30              # design points in all, initial ones included (default 15 d); each runs at every dh
-    uncertain_tolerance = 0.02 # stop when less than this share of the evaluation grid has 0.05 < P(feasible) < 0.95
+    uncertain_tolerance = 0.01 # stop when less than this share of the evaluation grid has 0.05 < P(feasible) < 0.95
+                               # (P of the mean surfaces: the runs' own scatter left out)
     optimum_tolerance = 0.02   # ... and the predicted optimum moved less than this over each of two batches
 
 ``initial_boundary`` adds boundary points of the ranges' hypercube before the Sobol' points: ``"none"``, the
@@ -88,7 +89,7 @@ class AdaptiveSettings:
     initial_boundary: str = "corners_edges"
     batch_size: int = 2
     max_runs: int = 30
-    uncertain_tolerance: float = 0.02
+    uncertain_tolerance: float = 0.01
     optimum_tolerance: float = 0.02
 
     def __post_init__(self) -> None:
@@ -124,5 +125,5 @@ def parse_adaptive(raw: Mapping[str, Any], n_inputs: int) -> AdaptiveSettings:
     integer(max_runs, f"{_WHERE}.max_runs", initial + extra, MAX_ADAPTIVE_RUNS)  # the whole initial design
     return AdaptiveSettings(
         initial_size=initial, initial_boundary=boundary, batch_size=raw.get("batch_size", 2), max_runs=max_runs,
-        uncertain_tolerance=raw.get("uncertain_tolerance", 0.02),
+        uncertain_tolerance=raw.get("uncertain_tolerance", 0.01),
         optimum_tolerance=raw.get("optimum_tolerance", 0.02))
