@@ -83,6 +83,10 @@ def test_refused_settings_name_the_field():
         resolve("seal_gap", {"scene.swirl": True, "scene.swirl_force": True})
     with pytest.raises(ConfigError, match="fluid.viscosity_scheme = 'explicit'.*allowed 'implicit'"):
         resolve("seal_gap", {"scene.swirl": True, "fluid.viscosity_scheme": "explicit", **NEWTONIAN})
+    with pytest.raises(ConfigError, match="scene.swirl_curvature = true without the 2.5D section"):
+        resolve("seal_gap", {"scene.swirl_curvature": True, "scene.omega": 0.0})
+    with pytest.raises(ConfigError, match="scene.swirl_curvature = true without the 2.5D section"):
+        resolve("seal_gap", {"scene.swirl_curvature": True, "scene.dim": 3})
     with pytest.raises(ConfigError, match=r"scene.omega = 11 \(scene.swirl unset.*'implicit' \(or scene.swirl = false"):
         resolve("seal_gap", {"fluid.viscosity_scheme": "explicit", **NEWTONIAN})
     with pytest.raises(ConfigError, match="scene.labyrinth_count"):
@@ -385,6 +389,10 @@ def test_a_turning_roller_is_the_2p5d_section_unless_told_otherwise(over, carrie
     assert SEAL.case(cfg)["swirl_carried"] is carried
     if cfg.scene.dim == 2:
         assert (SEAL.build(cfg).swirl is not None) is carried
+        if carried:  # the curvature on request, about the roller axis w/2 + R above the gap's floor
+            assert SEAL.build(cfg).swirl.axis is None
+            curved = SEAL.build(resolve("seal_gap", {"scene.dh": 0.25, **over, "scene.swirl_curvature": True}))
+            assert curved.swirl.axis == pytest.approx(0.5 * 0.003 + cfg.scene.gap_radius)
 
 
 def test_the_default_run_is_seven_revolutions():

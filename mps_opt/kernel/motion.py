@@ -181,12 +181,18 @@ class SlidingSurface:
 class SwirlSurface:
     """Wall particles of a 2.5D section's turning body: their circumferential velocity (the State.swirl of the
     walls, m/s) is `speed` * s(t/ramp_time), the moving no-slip data of the swirl's viscous diffusion; the
-    particles themselves stay put (the body turns about an axis in the plane's normal direction, into itself)."""
+    particles themselves stay put (the body turns about an axis in the plane's normal direction, into itself).
+
+    axis: height (m, the section's y) of the rotation axis, which lies above the section (radius r = axis - y > 0
+    at every particle): the fluid then also feels the curvature of its swirl, the centrifugal acceleration w^2/r
+    away from the axis (-y) and the conservation of its angular momentum r w as it moves in the plane
+    (kernel.timestep.advance). None: a flat gap, both dropped."""
 
     index: np.ndarray
     speed: float
     ramp_time: float = 0.0
     ramp: str = "cosine"
+    axis: float | None = None
 
     def __post_init__(self):
         check_ramp(self.ramp)

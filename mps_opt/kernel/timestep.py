@@ -215,6 +215,15 @@ def _pressure_acceleration(state: State, setup: KernelSetup, lists) -> np.ndarra
     return -grad / setup.rho
 
 
+def _swirl_radius(axis: float, pos: np.ndarray, fluid: np.ndarray) -> np.ndarray:
+    """Distance (m) of the fluid particles from a 2.5D section's rotation axis at height `axis` above them."""
+    r = axis - pos[fluid, 1]
+    if r.size and r.min() <= 0.0:
+        raise ValueError(f"SwirlSurface.axis = {axis:g} m: a fluid particle reached y = {pos[fluid, 1].max():g} m, "
+                         "on or above the rotation axis")
+    return r
+
+
 def advance(state: State, setup: KernelSetup, dt: float, body_accel: np.ndarray | None = None,
             walls=None, swirl_walls=None) -> tuple[State, StepInfo]:
     """Advance by dt (s): returns the new State and this step's StepInfo.
@@ -223,7 +232,8 @@ def advance(state: State, setup: KernelSetup, dt: float, body_accel: np.ndarray 
     rotating frame. walls: a RigidMotion (kernel.motion) whose particles are put at their prescribed positions
     and velocities of t + dt before n* is taken, so the PPE sees the wall where it will be. swirl_walls: a
     kernel.motion.SwirlSurface giving the walls' swirl at t + dt, the Dirichlet data of State.swirl (which needs
-    the implicit viscous step)."""
+    the implicit viscous step); with its `axis` set, the swirl's curvature terms too (its centrifugal acceleration
+    w^2/r on the fluid, and r w kept as a particle moves radially)."""
     clock = _Clock()
     fluid = state.ptype == FLUID
     rebuilt = 0
@@ -236,6 +246,11 @@ def advance(state: State, setup: KernelSetup, dt: float, body_accel: np.ndarray 
 
     if body_accel is None:
         body_accel = np.zeros_like(state.vel)
+    curved = state.swirl is not None and swirl_walls is not None and swirl_walls.axis is not None
+    if curved:  # the swirl's centrifugal acceleration w^2 / r, away from the axis (-y)
+        radius_k = _swirl_radius(swirl_walls.axis, state.pos, fluid)
+        body_accel = body_accel.copy()
+        body_accel[fluid, 1] -= state.swirl[fluid] ** 2 / radius_k
     implicit = setup.implicit_viscosity
     vel_star, n_k = ops.viscosity_gravity(state.pos, state.vel, state.ptype, lists[0], lists[1], setup.re_lap,
                                           setup.lap_coef, 0.0 if implicit is not None else setup.nu,
@@ -340,6 +355,8 @@ def advance(state: State, setup: KernelSetup, dt: float, body_accel: np.ndarray 
         pos_new += shift
     clock.lap("shifting")
 
+    if curved:  # a fluid ring that moves to radius r keeps its angular momentum r w
+        swirl[fluid] *= radius_k / _swirl_radius(swirl_walls.axis, pos_new, fluid)
     new = replace(state, pos=pos_new, vel=vel_new, p=p, n_prev=n_k, t=state.t + dt,
                   step=state.step + 1, nbr_start=ns, nbr_idx=ni, nbr_ref=ref, nbr_ref_t=ref_t, short_start=ss,
                   short_idx=si, dirichlet=dirichlet, n_star=n_star, swirl=swirl)

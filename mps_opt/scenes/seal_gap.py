@@ -91,6 +91,11 @@ class SealGapParams:
                                    "(the swirl the roller drags along at omega R, its shear yielding a Bingham mud; "
                                    "scenes.seal_swirl); false = the plain section, a standing roller whatever omega "
                                    "says; unset = true when the roller turns (omega > 0) and swirl_force is off")
+    swirl_curvature: bool = param(False, choices=(True, False),
+                                  doc="2.5D section: also the curvature of the swirl about the roller axis (its "
+                                      "centrifugal acceleration w^2/r away from the axis and r w kept as the mud "
+                                      "moves radially; kernel.motion.SwirlSurface.axis); false: a flat gap, as the "
+                                      "3D slab")
     slab_layers: int = param(11, lo=4, hi=64, doc="3D: the slab's length along the circumference in l0 (periodic; "
                                                   "at least 3 neighbour-list radii, 11 at the kernel defaults)")
 
@@ -151,6 +156,10 @@ class SealGapScene:
             self._check_slab(cfg)
         if section_swirl(p):
             self._check_swirl(cfg)
+        elif p.swirl_curvature:
+            raise ConfigError("scene.swirl_curvature = true without the 2.5D section: it curves the swirl the section "
+                              "carries; allowed with scene.dim = 2 and scene.swirl true (or unset with scene.omega "
+                              "> 0), else false")
         layout = self.layout(cfg)
         l0 = self.spacing(cfg, layout)
         layout.check(l0, {"head": "scene.head", "depth": "scene.labyrinth_depth", "count": "scene.labyrinth_count"})
@@ -256,7 +265,8 @@ class SealGapScene:
         scene.info.update(self.case(cfg))
         scene.info["bath_level_m"] = lay.level
         if section_swirl(p):
-            scene = swirl_section(scene, lay, p.omega * p.gap_radius)
+            axis = 0.5 * lay.gap_width + p.gap_radius if p.swirl_curvature else None
+            scene = swirl_section(scene, lay, p.omega * p.gap_radius, axis)
         if p.dim == 3:
             from ..kernel.weights import lattice_constants  # numba: not at import (configs are checked without it)
 

@@ -30,13 +30,15 @@ class SwirlSectionSampler(GapSwirlSampler):
         self.inner.sample(t, pos, vel, p, dirichlet, fluid)
 
 
-def swirl_section(section, layout, rim_speed: float):
+def swirl_section(section, layout, rim_speed: float, axis: float | None = None):
     """The 2.5D SceneSetup from the section's: the roller's walls turning at `rim_speed` (m/s) after SPIN_UP s,
-    the swirl ratio sampled in the gap."""
+    the swirl ratio sampled in the gap; `axis` (m, the roller axis' height in the section) adds the swirl's
+    curvature terms (kernel.motion.SwirlSurface.axis), None drops them."""
     roller = np.flatnonzero(roller_mask(section.pos, section.ptype, layout))
     sampler = SwirlSectionSampler(section.sampler, rim_speed=rim_speed, layout=layout,
                                   window_start=_window_start(section.sampler))
-    info = dict(section.info, model="2.5D section with swirl (scenes.seal_swirl)", roller_wall_particles=roller.size)
+    info = dict(section.info, model="2.5D section with swirl (scenes.seal_swirl)", roller_wall_particles=roller.size,
+                swirl_axis_m=axis)
     # u_ref stays the section's: the swirl moves no particle in the plane, so it sets no Courant limit
-    return replace(section, swirl=SwirlSurface(index=roller, speed=rim_speed, ramp_time=SPIN_UP), sampler=sampler,
-                   info=info)
+    return replace(section, swirl=SwirlSurface(index=roller, speed=rim_speed, ramp_time=SPIN_UP, axis=axis),
+                   sampler=sampler, info=info)
