@@ -8,7 +8,8 @@ each side's runs are pooled into one results table (k runs per grid point) and a
 analysis under the --like study's filter, score and surfaces (benchmarks/adaptive_vs_grid.py). The Kriging surfaces
 carry a fitted noise term (WhiteKernel), so their mean over k replicates is the k-run average the feasible region is
 read from. IoU(side A, side B) on the 101 x 101 evaluation grid is the floor at k replicates: the agreement two
-independent k-replicate grids reach. Also per side: the surfaces' Q^2, the feasible share and the optimum."""
+independent k-replicate grids reach. Also per side: the surfaces' Q^2, the feasible share and the optimum; and over
+all the grids, the share of each objective's variance the inputs explain against the seed (variance_shares)."""
 from __future__ import annotations
 
 import argparse
@@ -50,6 +51,35 @@ def pooled(dirs: list[Path], like) -> dict:
             "optimum": {k: v for k, v in dict(pol.optimum).items() if k != "rule"}, "runs": len(df)}
 
 
+def variance_shares(dirs: list[Path], objectives: dict) -> dict:
+    """Two-way random-effects split of each objective (latent scale: log where its surface is log) over grids of
+    the same points with different seeds: the share of variance the point (the inputs) explains, the seed's common
+    offset, and the seed x point rest (ANOVA mean squares, Montgomery 2017 ch. 13). Points every grid ran."""
+    tables = [pd.read_parquet(d / "results.parquet") for d in dirs]
+    keys = ["beta", "gamma", "dh"]
+    common = set.intersection(*(set(map(tuple, t[keys].to_numpy())) for t in tables))
+    out = {}
+    for name, spec in objectives.items():
+        cols = []
+        for t in tables:
+            t = t[t[keys].apply(tuple, axis=1).isin(common)].sort_values(keys)
+            v = t[name].to_numpy(float)
+            cols.append(np.log(v) if spec.log else v)
+        y = np.column_stack(cols)
+        if not np.isfinite(y).all():
+            continue
+        n, k = y.shape
+        grand, point, seed = y.mean(), y.mean(1, keepdims=True), y.mean(0, keepdims=True)
+        ms_point = k * ((point - grand) ** 2).sum() / (n - 1)
+        ms_seed = n * ((seed - grand) ** 2).sum() / (k - 1)
+        ms_rest = ((y - point - seed + grand) ** 2).sum() / ((n - 1) * (k - 1))
+        parts = {"point": max((ms_point - ms_rest) / k, 0.0), "seed_offset": max((ms_seed - ms_rest) / n, 0.0),
+                 "seed_x_point": ms_rest}
+        total = sum(parts.values())
+        out[name] = {p: v / total for p, v in parts.items()} | {"points": n, "grids": k}
+    return out
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("grids", type=Path, nargs="+")
@@ -85,6 +115,9 @@ def main(argv=None) -> int:
         v = np.array([r["iou"] for r in rows])
         out["by_replicates"][str(k)] = {"splits": rows, "iou_median": float(np.median(v)),
                                         "iou_min": float(v.min()), "iou_max": float(v.max())}
+    out["variance_shares"] = variance_shares(args.grids, like.surrogate.objectives)
+    for name, v in out["variance_shares"].items():
+        print(f"{name}: point {v['point']:.2f}, seed offset {v['seed_offset']:.2f}, seed x point {v['seed_x_point']:.2f}")
     text = json.dumps(out, indent=2, default=float)
     print(text)
     if args.json:
