@@ -132,7 +132,7 @@ def main(argv=None) -> int:
             ax.plot([int(k)] * len(vals), vals, "o", color="tab:blue", mfc="none")
             ax.plot(int(k), d["iou_median"], "_", color="k", ms=16, mew=2)
         ax.set_xlabel("replicates per grid point (each side)")
-        ax.set_ylabel("IoU of two independent grids' feasible regions")
+        ax.set_ylabel("IoU, two grids' regions")
         ax.set_xticks([int(k) for k in out["by_replicates"]])
         ax.set_ylim(0, 1)
         ax.grid(alpha=0.3)
