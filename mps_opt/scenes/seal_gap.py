@@ -260,12 +260,12 @@ class SealGapScene:
         region = np.where(scene.ptype == FLUID, lay.region_ids(scene.pos), -1).astype(np.int8)
         scene.snapshot_fields = {"start_position": scene.pos.copy(), "start_region": region}
         if p.swirl_force and p.omega > 0.0:
-            scene.body_force = SwirlForce(omega=0.5 * p.omega, axis_height=0.5 * lay.gap_width + p.gap_radius,
+            scene.body_force = SwirlForce(omega=0.5 * p.omega, axis_height=axis_height(lay, p),
                                           x0=0.0, x1=lay.gap_length)
         scene.info.update(self.case(cfg))
         scene.info["bath_level_m"] = lay.level
         if section_swirl(p):
-            axis = 0.5 * lay.gap_width + p.gap_radius if p.swirl_curvature else None
+            axis = axis_height(lay, p) if p.swirl_curvature else None
             scene = swirl_section(scene, lay, p.omega * p.gap_radius, axis)
         if p.dim == 3:
             from ..kernel.weights import lattice_constants  # numba: not at import (configs are checked without it)
@@ -274,6 +274,12 @@ class SealGapScene:
             scene = slab_scene(scene, cfg, lay, l0, p.omega * p.gap_radius,
                                (re, lattice_constants(cfg.kernel.re_number_density, 3, l0).n0))
         return scene
+
+
+def axis_height(layout: SealLayout, p) -> float:
+    """Height (m) of the roller axis in the section's y: the gap's centre line (w/2 above its floor) plus its
+    radius scene.gap_radius."""
+    return 0.5 * layout.gap_width + p.gap_radius
 
 
 def section_swirl(p) -> bool:
